@@ -1,0 +1,2 @@
+//! The `slung` binary.
+fn main() {}

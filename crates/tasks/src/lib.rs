@@ -1,0 +1,1 @@
+//! slung-tasks (in progress).

@@ -1,0 +1,1 @@
+//! slung-vecenv (in progress).
