@@ -8,20 +8,31 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use slung_policy_runtime::Policy;
 
 fn fixture(name: &str) -> String {
-    format!("{}/../../python/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))
+    format!(
+        "{}/../../python/fixtures/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    )
 }
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("mlp48x64x64x12");
-    for (label, file) in [("symbolic", "mlp48x12.onnx"), ("batch1", "mlp48x12_batch1.onnx")] {
+    for (label, file) in [
+        ("symbolic", "mlp48x12.onnx"),
+        ("batch1", "mlp48x12_batch1.onnx"),
+    ] {
         let policy = Policy::load(fixture(file)).expect("fixture loads");
         for batch in [1_usize, 100] {
-            let obs: Vec<f32> =
-                (0..batch * policy.obs_dim()).map(|i| ((i % 17) as f32 - 8.0) * 0.1).collect();
+            let obs: Vec<f32> = (0..batch * policy.obs_dim())
+                .map(|i| ((i % 17) as f32 - 8.0) * 0.1)
+                .collect();
             let mut actions = vec![0.0_f32; batch * policy.act_dim()];
             group.throughput(Throughput::Elements(batch as u64));
             group.bench_with_input(BenchmarkId::new(label, batch), &batch, |b, _| {
-                b.iter(|| policy.run(black_box(&obs), black_box(&mut actions)).unwrap())
+                b.iter(|| {
+                    policy
+                        .run(black_box(&obs), black_box(&mut actions))
+                        .unwrap()
+                })
             });
         }
     }

@@ -189,7 +189,9 @@ fn tract_message(e: &TractError) -> String {
 }
 
 fn corrupt(e: &TractError) -> PolicyError {
-    PolicyError::Corrupt { message: tract_message(e) }
+    PolicyError::Corrupt {
+        message: tract_message(e),
+    }
 }
 
 impl Policy {
@@ -205,9 +207,14 @@ impl Policy {
         let path = path.as_ref();
         let bytes = std::fs::read(path).map_err(|source| {
             if source.kind() == std::io::ErrorKind::NotFound {
-                PolicyError::MissingFile { path: path.to_path_buf() }
+                PolicyError::MissingFile {
+                    path: path.to_path_buf(),
+                }
             } else {
-                PolicyError::Io { path: path.to_path_buf(), source }
+                PolicyError::Io {
+                    path: path.to_path_buf(),
+                    source,
+                }
             }
         })?;
         let dir = path.parent().unwrap_or_else(|| Path::new(""));
@@ -232,12 +239,16 @@ impl Policy {
 
     fn from_bytes_in(bytes: &[u8], model_dir: Option<&str>) -> Result<Policy, PolicyError> {
         let onnx = tract_onnx::onnx();
-        let proto = onnx.proto_model_for_read(&mut &bytes[..]).map_err(|e| corrupt(&e))?;
+        let proto = onnx
+            .proto_model_for_read(&mut &bytes[..])
+            .map_err(|e| corrupt(&e))?;
         let graph = proto.graph.as_ref().ok_or_else(|| PolicyError::Corrupt {
             message: "the ONNX model contains no graph".into(),
         })?;
         if graph.node.is_empty() && graph.input.is_empty() && graph.output.is_empty() {
-            return Err(PolicyError::Corrupt { message: "the ONNX graph is empty".into() });
+            return Err(PolicyError::Corrupt {
+                message: "the ONNX graph is empty".into(),
+            });
         }
         let external = graph.initializer.iter().any(|t| {
             t.data_location == Some(pb::tensor_proto::DataLocation::External as i32)
@@ -250,17 +261,25 @@ impl Policy {
                     .into(),
             });
         }
-        let metadata: BTreeMap<String, String> =
-            proto.metadata_props.iter().map(|e| (e.key.clone(), e.value.clone())).collect();
+        let metadata: BTreeMap<String, String> = proto
+            .metadata_props
+            .iter()
+            .map(|e| (e.key.clone(), e.value.clone()))
+            .collect();
 
-        let ParseResult { model, unresolved_inputs, .. } =
-            onnx.parse(&proto, model_dir).map_err(|e| {
-                if external {
-                    PolicyError::ExternalData { message: tract_message(&e) }
-                } else {
-                    corrupt(&e)
+        let ParseResult {
+            model,
+            unresolved_inputs,
+            ..
+        } = onnx.parse(&proto, model_dir).map_err(|e| {
+            if external {
+                PolicyError::ExternalData {
+                    message: tract_message(&e),
                 }
-            })?;
+            } else {
+                corrupt(&e)
+            }
+        })?;
         if !unresolved_inputs.is_empty() {
             return Err(PolicyError::Corrupt {
                 message: format!("unresolved graph inputs: {unresolved_inputs:?}"),
@@ -295,7 +314,9 @@ impl Policy {
         let plan = typed
             .into_optimized()
             .and_then(|m| m.into_runnable())
-            .map_err(|e| PolicyError::Compile { message: tract_message(&e) })?;
+            .map_err(|e| PolicyError::Compile {
+                message: tract_message(&e),
+            })?;
 
         Ok(Policy {
             plan,
@@ -422,7 +443,9 @@ impl Policy {
 
     /// One tract call on `batch` rows; lengths already checked.
     fn eval(&self, batch: usize, obs: &[f32], actions: &mut [f32]) -> Result<(), PolicyError> {
-        let run_err = |e: TractError| PolicyError::Run { message: tract_message(&e) };
+        let run_err = |e: TractError| PolicyError::Run {
+            message: tract_message(&e),
+        };
         let input = Tensor::from_shape(&[batch, self.obs_dim], obs).map_err(run_err)?;
         let outputs = self.plan.run(tvec![input.into()]).map_err(run_err)?;
         let out = outputs.first().ok_or_else(|| PolicyError::Run {
@@ -458,15 +481,24 @@ fn check_fact(
         reason,
     };
     if fact.datum_type != f32::datum_type() {
-        return Err(bad(format!("element type is {:?}, expected F32", fact.datum_type)));
+        return Err(bad(format!(
+            "element type is {:?}, expected F32",
+            fact.datum_type
+        )));
     }
     let dims = fact.shape.dims();
     if dims.len() != 2 {
-        return Err(bad(format!("rank is {}, expected 2 ([batch, features])", dims.len())));
+        return Err(bad(format!(
+            "rank is {}, expected 2 ([batch, features])",
+            dims.len()
+        )));
     }
-    let features = dims[1]
-        .to_usize()
-        .map_err(|_| bad(format!("feature dimension {} is not a concrete number", dims[1])))?;
+    let features = dims[1].to_usize().map_err(|_| {
+        bad(format!(
+            "feature dimension {} is not a concrete number",
+            dims[1]
+        ))
+    })?;
     if features == 0 {
         return Err(bad("feature dimension is 0".into()));
     }

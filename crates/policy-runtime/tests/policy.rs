@@ -9,7 +9,9 @@ use slung_policy_runtime::{BatchDim, Policy, PolicyError};
 const TOL: f32 = 1e-5;
 
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../python/fixtures").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../python/fixtures")
+        .join(name)
 }
 
 fn reference() -> Value {
@@ -33,7 +35,9 @@ fn matrix(v: &Value, cols: usize) -> Vec<f32> {
 fn pseudo_obs(rows: usize, cols: usize, mut seed: u64) -> Vec<f32> {
     (0..rows * cols)
         .map(|_| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 40) as f32 / (1u64 << 24) as f32) * 4.0 - 2.0
         })
         .collect()
@@ -49,7 +53,10 @@ fn assert_close(got: &[f32], want: &[f32], tol: f32) {
 
 fn check_reference(policy: &Policy, key: &str) {
     let r = &reference()[key];
-    let (od, ad) = (r["obs_dim"].as_u64().unwrap() as usize, r["act_dim"].as_u64().unwrap() as usize);
+    let (od, ad) = (
+        r["obs_dim"].as_u64().unwrap() as usize,
+        r["act_dim"].as_u64().unwrap() as usize,
+    );
     policy.expect_sizes(od, ad).unwrap();
     let obs = matrix(&r["obs"], od);
     let want = matrix(&r["actions"], ad);
@@ -113,7 +120,11 @@ fn missing_external_data_file_is_an_external_data_error() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("policy-runtime-no-data");
     std::fs::create_dir_all(&dir).unwrap();
     let _ = std::fs::remove_file(dir.join("tiny_external.onnx.data"));
-    std::fs::copy(fixture("tiny_external.onnx"), dir.join("tiny_external.onnx")).unwrap();
+    std::fs::copy(
+        fixture("tiny_external.onnx"),
+        dir.join("tiny_external.onnx"),
+    )
+    .unwrap();
     let err = Policy::load(dir.join("tiny_external.onnx")).unwrap_err();
     assert!(matches!(err, PolicyError::ExternalData { .. }), "{err:?}");
 }
@@ -191,7 +202,10 @@ fn truncated_file_is_corrupt() {
     let bytes = std::fs::read(fixture("mlp48x12.onnx")).unwrap();
     for len in [bytes.len() / 2, bytes.len() - 1, 10] {
         let err = Policy::from_bytes(&bytes[..len]).unwrap_err();
-        assert!(matches!(err, PolicyError::Corrupt { .. }), "truncated to {len}: {err:?}");
+        assert!(
+            matches!(err, PolicyError::Corrupt { .. }),
+            "truncated to {len}: {err:?}"
+        );
     }
     // The same through a file on disk.
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("policy-runtime-truncated.onnx");
@@ -203,9 +217,15 @@ fn truncated_file_is_corrupt() {
 #[test]
 fn random_and_empty_bytes_are_corrupt() {
     for seed in 0..20 {
-        let bytes: Vec<u8> = pseudo_obs(1, 4096, seed).iter().map(|x| (x * 1000.0) as i32 as u8).collect();
+        let bytes: Vec<u8> = pseudo_obs(1, 4096, seed)
+            .iter()
+            .map(|x| (x * 1000.0) as i32 as u8)
+            .collect();
         let err = Policy::from_bytes(&bytes).unwrap_err();
-        assert!(matches!(err, PolicyError::Corrupt { .. }), "seed {seed}: {err:?}");
+        assert!(
+            matches!(err, PolicyError::Corrupt { .. }),
+            "seed {seed}: {err:?}"
+        );
     }
     let err = Policy::from_bytes(&[]).unwrap_err();
     assert!(matches!(err, PolicyError::Corrupt { .. }), "{err:?}");
@@ -218,13 +238,24 @@ fn wrong_sizes_are_reported() {
     let policy = Policy::load(fixture("mlp48x12.onnx")).unwrap();
     let err = policy.expect_sizes(47, 12).unwrap_err();
     match err {
-        PolicyError::SizeMismatch { expected_obs, expected_act, found_obs, found_act } => {
-            assert_eq!((expected_obs, expected_act, found_obs, found_act), (47, 12, 48, 12));
+        PolicyError::SizeMismatch {
+            expected_obs,
+            expected_act,
+            found_obs,
+            found_act,
+        } => {
+            assert_eq!(
+                (expected_obs, expected_act, found_obs, found_act),
+                (47, 12, 48, 12)
+            );
         }
         other => panic!("expected SizeMismatch, got {other:?}"),
     }
     let msg = policy.expect_sizes(48, 4).unwrap_err().to_string();
-    assert!(msg.contains("act_dim 4") && msg.contains("act_dim 12"), "{msg}");
+    assert!(
+        msg.contains("act_dim 4") && msg.contains("act_dim 12"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -247,10 +278,21 @@ fn bad_slice_lengths_are_errors() {
 #[test]
 fn bad_signatures_are_refused() {
     let err = Policy::load(fixture("bad_two_outputs.onnx")).unwrap_err();
-    assert!(matches!(err, PolicyError::WrongIoCount { inputs: 1, outputs: 2 }), "{err:?}");
-    for (file, needle) in
-        [("bad_rank3.onnx", "rank is 3"), ("bad_batch3.onnx", "fixed at 3"), ("bad_f64.onnx", "F64")]
-    {
+    assert!(
+        matches!(
+            err,
+            PolicyError::WrongIoCount {
+                inputs: 1,
+                outputs: 2
+            }
+        ),
+        "{err:?}"
+    );
+    for (file, needle) in [
+        ("bad_rank3.onnx", "rank is 3"),
+        ("bad_batch3.onnx", "fixed at 3"),
+        ("bad_f64.onnx", "F64"),
+    ] {
         let err = Policy::load(fixture(file)).unwrap_err();
         match &err {
             PolicyError::BadTensor { which, reason, .. } => {
