@@ -1,0 +1,334 @@
+//! Task configuration: TOML with `deny_unknown_fields`, validated once when loaded.
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use slung_dynamics::{presets, Integrator, SystemSpec};
+
+use crate::TaskError;
+
+/// The system flown: a preset name (`"hover3"`) or a full [`SystemSpec`] table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SystemChoice {
+    /// One of [`slung_dynamics::presets::NAMES`].
+    Preset(String),
+    /// An explicit system.
+    Spec(Box<SystemSpec>),
+}
+
+impl SystemChoice {
+    /// The system spec this choice names.
+    pub fn spec(&self) -> Result<SystemSpec, TaskError> {
+        match self {
+            SystemChoice::Preset(name) => presets::by_name(name).map_err(|e| TaskError::invalid("system", e.to_string())),
+            SystemChoice::Spec(s) => Ok((**s).clone()),
+        }
+    }
+}
+
+impl Serialize for SystemChoice {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            SystemChoice::Preset(name) => s.serialize_str(name),
+            SystemChoice::Spec(spec) => spec.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for SystemChoice {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = toml::Value::deserialize(d)?;
+        match v {
+            toml::Value::String(s) => Ok(SystemChoice::Preset(s)),
+            other => SystemSpec::deserialize(other)
+                .map(|s| SystemChoice::Spec(Box::new(s)))
+                .map_err(|e| D::Error::custom(format!("system: {e}"))),
+        }
+    }
+}
+
+/// Simulation timing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    /// Policy (control) period [s]. Default 0.02 (50 Hz).
+    #[serde(default = "d_control_dt")]
+    pub control_dt: f64,
+    /// Integration steps per control step; the dynamics step is `control_dt / substeps`.
+    /// Default 4 (5 ms RK4 steps).
+    #[serde(default = "d_substeps")]
+    pub substeps: u32,
+    /// Integrator. Default RK4.
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// Episode length [s] (time limit → truncation). Default 8.
+    #[serde(default = "d_episode")]
+    pub episode_seconds: f64,
+}
+
+fn d_control_dt() -> f64 {
+    0.02
+}
+fn d_substeps() -> u32 {
+    4
+}
+fn d_episode() -> f64 {
+    8.0
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            control_dt: d_control_dt(),
+            substeps: d_substeps(),
+            integrator: Integrator::Rk4,
+            episode_seconds: d_episode(),
+        }
+    }
+}
+
+/// Axis-aligned arena box [m, world]; the payload leaving it is a crash (walls, ground at `min.z`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArenaConfig {
+    /// Lower corner [m]; `min[2]` is the ground height.
+    pub min: [f64; 3],
+    /// Upper corner [m].
+    pub max: [f64; 3],
+}
+
+impl Default for ArenaConfig {
+    fn default() -> Self {
+        Self {
+            min: [-10.0, -10.0, 0.0],
+            max: [10.0, 10.0, 12.0],
+        }
+    }
+}
+
+/// Hover task parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HoverConfig {
+    /// Goal position of the payload [m, world]. Default [0, 0, 5] (the seed's).
+    #[serde(default = "d_goal")]
+    pub goal: [f64; 3],
+}
+
+fn d_goal() -> [f64; 3] {
+    [0.0, 0.0, 5.0]
+}
+
+/// Which task, with its own parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum TaskKindConfig {
+    /// Bring the payload to a goal and hover there.
+    Hover(HoverConfig),
+}
+
+/// Reward weights. Each shaped term is `weight · exp(−‖x‖)` (seed §2.2.1); quad terms are
+/// averaged over quads so the scale does not grow with n. A crash costs
+/// `crash_per_mps · impact speed [m/s] + crash_base`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// Payload position error ‖x0 − goal‖ [m]. Default 1.0.
+    pub position: f64,
+    /// Payload speed ‖v0‖ [m/s]. Default 0.5.
+    pub velocity: f64,
+    /// Quad attitude as Euler angles ‖(roll, pitch, yaw)‖ [rad]. Default 0.25.
+    pub attitude: f64,
+    /// Quad body rates ‖Ω_i‖ [rad/s]. Default 0.1.
+    pub body_rate: f64,
+    /// Quad velocities ‖v_i‖ [m/s]. Default 0.25.
+    pub quad_velocity: f64,
+    /// Crash penalty per m/s of payload impact speed. Default 10.
+    pub crash_per_mps: f64,
+    /// Constant crash penalty. Default 0.
+    pub crash_base: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            position: 1.0,
+            velocity: 0.5,
+            attitude: 0.25,
+            body_rate: 0.1,
+            quad_velocity: 0.25,
+            crash_per_mps: 10.0,
+            crash_base: 0.0,
+        }
+    }
+}
+
+/// Distribution of start states around the goal (hover).
+///
+/// Payload uniformly in a cube of half-width `position_range` around the goal, payload velocity
+/// uniform in a ball of radius `max_speed`, each quad's velocity relative to the payload's
+/// perpendicular to its link uniform in a ball of `max_speed` (so a quad may move at up to
+/// √2 · `max_speed`). Links: for n = 1 within `single_link_tilt_deg` of hanging straight down
+/// (uniform tilt, uniform azimuth); for n > 1 in a cone `cone_min_deg`…`cone_max_deg` from
+/// vertical at evenly spaced azimuths (random common offset) each perturbed by up to
+/// `azimuth_jitter_deg`. Quads tilted up to `quad_tilt_deg` about a random horizontal axis, yaw
+/// within `±quad_yaw_deg`, body rates uniform in a ball of `quad_rate` [rad/s].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StartConfig {
+    /// Half-width of the payload position cube around the goal [m]. Default 2.
+    pub position_range: f64,
+    /// Largest payload speed and relative quad speed [m/s]. Default 0.5.
+    pub max_speed: f64,
+    /// Largest link tilt from vertical for n = 1 [deg]. Default 20.
+    pub single_link_tilt_deg: f64,
+    /// Smallest cone angle for n > 1 [deg]. Default 20.
+    pub cone_min_deg: f64,
+    /// Largest cone angle for n > 1 [deg]. Default 40.
+    pub cone_max_deg: f64,
+    /// Azimuth perturbation for n > 1 [deg]. Default 10.
+    pub azimuth_jitter_deg: f64,
+    /// Largest quad tilt [deg]. Default 10.
+    pub quad_tilt_deg: f64,
+    /// Largest quad yaw [deg]. Default 30.
+    pub quad_yaw_deg: f64,
+    /// Largest quad body rate [rad/s]. Default 0.5.
+    pub quad_rate: f64,
+}
+
+impl Default for StartConfig {
+    fn default() -> Self {
+        Self {
+            position_range: 2.0,
+            max_speed: 0.5,
+            single_link_tilt_deg: 20.0,
+            cone_min_deg: 20.0,
+            cone_max_deg: 40.0,
+            azimuth_jitter_deg: 10.0,
+            quad_tilt_deg: 10.0,
+            quad_yaw_deg: 30.0,
+            quad_rate: 0.5,
+        }
+    }
+}
+
+/// Start distributions for training and for evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ResetConfig {
+    /// Used by `ResetMode::Train`.
+    pub train: StartConfig,
+    /// Used by `ResetMode::Eval` (what `slung eval` reports on).
+    pub eval: StartConfig,
+}
+
+/// A whole task configuration, as written in TOML.
+///
+/// ```
+/// let cfg: slung_tasks::TaskConfig = toml::from_str(r#"
+///     name = "mine"
+///     system = "hover1"
+///     [task.hover]
+///     goal = [0.0, 0.0, 4.0]
+/// "#).unwrap();
+/// assert_eq!(cfg.sim.substeps, 4);
+/// assert!(toml::from_str::<slung_tasks::TaskConfig>("name = 'x'\nsystem = 'hover1'\ncolour = 1\n[task.hover]\n").is_err());
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskConfig {
+    /// Task name (reported in logs and eval output).
+    pub name: String,
+    /// The system flown.
+    pub system: SystemChoice,
+    /// Timing.
+    #[serde(default)]
+    pub sim: SimConfig,
+    /// Arena bounds.
+    #[serde(default)]
+    pub arena: ArenaConfig,
+    /// Task kind and parameters.
+    pub task: TaskKindConfig,
+    /// Reward weights.
+    #[serde(default)]
+    pub reward: RewardConfig,
+    /// Start distributions.
+    #[serde(default)]
+    pub reset: ResetConfig,
+}
+
+fn finite_nonneg(field: &str, v: f64) -> Result<(), TaskError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(TaskError::invalid(field, format!("must be finite and ≥ 0, got {v}")))
+    }
+}
+
+impl StartConfig {
+    fn validate(&self, prefix: &str) -> Result<(), TaskError> {
+        let f = |n: &str| format!("{prefix}.{n}");
+        finite_nonneg(&f("position_range"), self.position_range)?;
+        finite_nonneg(&f("max_speed"), self.max_speed)?;
+        finite_nonneg(&f("single_link_tilt_deg"), self.single_link_tilt_deg)?;
+        finite_nonneg(&f("cone_min_deg"), self.cone_min_deg)?;
+        finite_nonneg(&f("cone_max_deg"), self.cone_max_deg)?;
+        finite_nonneg(&f("azimuth_jitter_deg"), self.azimuth_jitter_deg)?;
+        finite_nonneg(&f("quad_tilt_deg"), self.quad_tilt_deg)?;
+        finite_nonneg(&f("quad_yaw_deg"), self.quad_yaw_deg)?;
+        finite_nonneg(&f("quad_rate"), self.quad_rate)?;
+        if self.cone_min_deg > self.cone_max_deg || self.cone_max_deg >= 90.0 || self.single_link_tilt_deg >= 90.0 {
+            return Err(TaskError::invalid(f("cone_max_deg"), "need cone_min_deg ≤ cone_max_deg < 90 and single_link_tilt_deg < 90"));
+        }
+        Ok(())
+    }
+}
+
+impl TaskConfig {
+    /// Checks every value; errors name the field.
+    pub fn validate(&self) -> Result<(), TaskError> {
+        if self.name.trim().is_empty() {
+            return Err(TaskError::invalid("name", "must not be empty"));
+        }
+        let s = &self.sim;
+        if !(s.control_dt.is_finite() && s.control_dt > 0.0) {
+            return Err(TaskError::invalid("sim.control_dt", format!("must be > 0, got {}", s.control_dt)));
+        }
+        if s.substeps == 0 {
+            return Err(TaskError::invalid("sim.substeps", "must be ≥ 1"));
+        }
+        if !(s.episode_seconds.is_finite() && s.episode_seconds >= s.control_dt) {
+            return Err(TaskError::invalid("sim.episode_seconds", format!("must be ≥ control_dt, got {}", s.episode_seconds)));
+        }
+        for k in 0..3 {
+            let (lo, hi) = (self.arena.min[k], self.arena.max[k]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(TaskError::invalid(format!("arena.min[{k}]"), format!("need finite min < max, got {lo} and {hi}")));
+            }
+        }
+        let r = &self.reward;
+        for (n, v) in [
+            ("position", r.position),
+            ("velocity", r.velocity),
+            ("attitude", r.attitude),
+            ("body_rate", r.body_rate),
+            ("quad_velocity", r.quad_velocity),
+            ("crash_per_mps", r.crash_per_mps),
+            ("crash_base", r.crash_base),
+        ] {
+            finite_nonneg(&format!("reward.{n}"), v)?;
+        }
+        self.reset.train.validate("reset.train")?;
+        self.reset.eval.validate("reset.eval")?;
+        match &self.task {
+            TaskKindConfig::Hover(h) => {
+                for k in 0..3 {
+                    let g = h.goal[k];
+                    if !(g.is_finite() && g > self.arena.min[k] && g < self.arena.max[k]) {
+                        return Err(TaskError::invalid(format!("task.hover.goal[{k}]"), format!("{g} is not inside the arena")));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,190 @@
+//! Hover task: observation layout, rewards, crashes, start distribution, integration accuracy.
+
+use glam::{DMat3, DVec3};
+use slung_dynamics::{Input, Integrator, Scratch, State, StateRef};
+use slung_tasks::{EpisodeState, ResetMode, Rng, Task, Termination};
+
+fn sample(task: &Task, mode: ResetMode, seed: u64) -> Vec<f64> {
+    let mut s = vec![0.0; task.state_dim()];
+    task.reset(mode, &mut Rng::new(seed, 0), &mut s, &mut EpisodeState::default());
+    s
+}
+
+#[test]
+fn observation_layout_is_the_seeds() {
+    for (name, n) in [("hover1", 1), ("hover3", 3)] {
+        let task = Task::builtin(name).unwrap();
+        assert_eq!(task.obs_dim(), 3 + 15 * n);
+        assert_eq!(task.act_dim(), 4 * n);
+        let s = sample(&task, ResetMode::Eval, 3);
+        let mut obs = vec![0.0f32; task.obs_dim()];
+        task.observe(&s, &EpisodeState::default(), &mut obs);
+        let v = StateRef::new(&s, task.model().layout());
+        let goal = DVec3::new(0.0, 0.0, 5.0);
+        let close = |a: f32, b: f64| (f64::from(a) - b).abs() < 1e-5;
+        let p = v.payload_position() - goal;
+        assert!(close(obs[0], p.x) && close(obs[1], p.y) && close(obs[2], p.z));
+        for i in 0..n {
+            let o = &obs[3 + 15 * i..18 + 15 * i];
+            let qp = v.quad_position(task.model(), i) - goal;
+            assert!(close(o[0], qp.x) && close(o[1], qp.y) && close(o[2], qp.z));
+            let r: DMat3 = v.quad_rotation(i);
+            for row in 0..3 {
+                for col in 0..3 {
+                    assert!(close(o[3 + 3 * row + col], r.col(col)[row]), "R[{row}][{col}]");
+                }
+            }
+            let qv = v.quad_velocity(task.model(), i);
+            assert!(close(o[12], qv.x) && close(o[13], qv.y) && close(o[14], qv.z));
+        }
+    }
+}
+
+#[test]
+fn eval_starts_respect_the_documented_distribution() {
+    for name in ["hover1", "hover3"] {
+        let task = Task::builtin(name).unwrap();
+        let n = task.model().n();
+        for seed in 0..300 {
+            let s = sample(&task, ResetMode::Eval, seed);
+            let v = StateRef::new(&s, task.model().layout());
+            let d = v.payload_position() - DVec3::new(0.0, 0.0, 5.0);
+            assert!(d.abs().max_element() <= 2.0);
+            assert!(v.payload_velocity().length() <= 0.5 + 1e-12);
+            for i in 0..n {
+                let q = v.link_direction(i);
+                let tilt = (-q.z).acos().to_degrees();
+                if n == 1 {
+                    assert!(tilt <= 20.0 + 1e-9, "tilt {tilt}");
+                } else {
+                    assert!((20.0 - 1e-9..=40.0 + 1e-9).contains(&tilt), "cone {tilt}");
+                }
+                assert!(q.dot(v.link_angular_velocity(i)).abs() < 1e-12);
+                let up = v.quad_attitude(i) * DVec3::Z;
+                assert!(up.z >= 10f64.to_radians().cos() - 1e-12, "quad tilt");
+                let rel = v.quad_velocity(task.model(), i) - v.payload_velocity();
+                assert!(rel.length() <= 0.5 + 1e-9);
+                assert!(v.quad_position(task.model(), i).z > v.payload_position().z);
+            }
+        }
+    }
+}
+
+#[test]
+fn reward_is_largest_at_rest_on_the_goal_and_crashes_are_penalized_by_impact_speed() {
+    let task = Task::builtin("hover3").unwrap();
+    let model = task.model();
+    let w = task.config().reward;
+    let state = State::hover(model, [0.0, 0.0, 5.0]);
+    let terms = slung_tasks::hover::reward_terms(
+        match &task.config().task {
+            slung_tasks::config::TaskKindConfig::Hover(h) => h,
+        },
+        model,
+        &state.view(),
+    );
+    assert!(terms.iter().all(|t| (t - 1.0).abs() < 1e-12), "{terms:?}");
+    let _ = w;
+    // A payload falling onto the ground.
+    let mut s = State::hover(model, [0.0, 0.0, 0.02]).as_slice().to_vec();
+    s[5] = -3.0;
+    let mut ep = EpisodeState::default();
+    let thrust = -1.0; // zero thrust
+    let out = task.step(&mut s, &mut ep, &[0.0, 0.0, 0.0, thrust].repeat(3), &mut task.scratch());
+    match out.termination {
+        Some(Termination::Crash(c)) => {
+            assert_eq!(c.kind.name(), "ground");
+            assert!((c.impact_speed - 3.0).abs() < 0.1, "{}", c.impact_speed);
+            assert!((out.reward + task.config().reward.crash_per_mps * c.impact_speed).abs() < 1e-9);
+        }
+        other => panic!("expected a ground crash, got {other:?}"),
+    }
+    assert!(!out.truncated);
+}
+
+#[test]
+fn non_finite_actions_terminate_and_time_limit_truncates() {
+    let task = Task::builtin("hover1").unwrap();
+    let mut s = sample(&task, ResetMode::Eval, 1);
+    let mut ep = EpisodeState::default();
+    let out = task.step(&mut s, &mut ep, &[0.0, f32::NAN, 0.0, 0.0], &mut task.scratch());
+    assert_eq!(out.termination, Some(Termination::InvalidAction));
+    let mut s = State::hover(task.model(), [0.0, 0.0, 5.0]).as_slice().to_vec();
+    let mut ep = EpisodeState::default();
+    let hover = (task.model().static_hover_thrusts()[0] / task.model().max_collective_thrust() * 2.0 - 1.0) as f32;
+    let mut scratch = task.scratch();
+    for k in 1..=task.max_episode_steps() {
+        let out = task.step(&mut s, &mut ep, &[0.0, 0.0, 0.0, hover], &mut scratch);
+        assert!(out.termination.is_none());
+        assert_eq!(out.truncated, k == task.max_episode_steps());
+    }
+    assert_eq!(task.max_episode_steps(), 400);
+}
+
+/// The default integration step is accurate: over 5 s under a fixed action sequence, payload
+/// positions stay within 1 cm of the same run with a 10× finer step.
+#[test]
+fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
+    for name in ["hover1", "hover3"] {
+        let task = Task::builtin(name).unwrap();
+        let model = task.model();
+        let n = model.n();
+        let sim = task.config().sim;
+        let s0 = sample(&task, ResetMode::Eval, 11);
+        let hover = (model.static_hover_thrusts()[0] / model.max_collective_thrust() * 2.0 - 1.0) as f32;
+        let steps = (5.0 / sim.control_dt).round() as usize;
+        let run = |substeps: u32| {
+            let mut s = s0.clone();
+            let mut scratch = Scratch::new(model);
+            let mut input = vec![0.0; 4 * n];
+            let h = sim.control_dt / f64::from(substeps);
+            let mut traj = Vec::new();
+            for k in 0..steps {
+                let t = k as f64 * sim.control_dt;
+                let action: Vec<f32> = (0..n)
+                    .flat_map(|i| {
+                        let p = i as f64;
+                        [
+                            (0.3 * (2.0 * t + p).sin()) as f32,
+                            (0.3 * (1.3 * t + 2.0 * p).cos()) as f32,
+                            (0.2 * (0.7 * t).sin()) as f32,
+                            hover + (0.05 * (3.0 * t + p).sin()) as f32,
+                        ]
+                    })
+                    .collect();
+                task.action_to_input(&action, &mut input);
+                for _ in 0..substeps {
+                    Integrator::Rk4.step(model, &mut s, &Input::rates(&input), h, &mut scratch);
+                }
+                traj.push(StateRef::new(&s, model.layout()).payload_position());
+            }
+            traj
+        };
+        let coarse = run(sim.substeps);
+        let fine = run(10 * sim.substeps);
+        let dev = coarse.iter().zip(&fine).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
+        let travel = (coarse[steps - 1] - coarse[0]).length();
+        assert!(dev < 0.01, "{name}: max deviation {dev} m (travelled {travel} m)");
+        assert!(travel > 0.1, "{name}: the input sequence must actually move the payload");
+    }
+}
+
+#[test]
+fn bad_configs_are_refused_naming_the_field() {
+    let base = slung_tasks::builtin_toml("hover1").unwrap();
+    let e = Task::from_toml_str(&base.replace("substeps = 4", "substeps = 0"), "t").unwrap_err();
+    assert!(e.to_string().contains("sim.substeps"), "{e}");
+    let e = Task::from_toml_str(&base.replace("goal = [0.0, 0.0, 5.0]", "goal = [0.0, 0.0, 50.0]"), "t").unwrap_err();
+    assert!(e.to_string().contains("task.hover.goal[2]"), "{e}");
+    let e = Task::from_toml_str(&format!("{base}\n[reward]\nposition = -1.0\n"), "t").unwrap_err();
+    assert!(e.to_string().contains("reward.position"), "{e}");
+    let e = Task::from_toml_str(&format!("{base}\n[reward]\npositon = 1.0\n"), "t").unwrap_err();
+    assert!(e.to_string().contains("positon"), "{e}");
+    let e = Task::from_toml_str(&base.replace("system = \"hover1\"", "system = \"hover7\""), "t").unwrap_err();
+    assert!(e.to_string().contains("hover7"), "{e}");
+    assert!(Task::builtin("nope").is_err());
+    // The exported TOML round-trips.
+    let t = Task::builtin("hover3").unwrap();
+    let again = Task::from_toml_str(t.to_toml(), "roundtrip").unwrap();
+    assert_eq!(again.config(), t.config());
+}

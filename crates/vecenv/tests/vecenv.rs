@@ -1,0 +1,124 @@
+//! Vectorized env contracts: determinism across thread counts, auto-reset, invalid actions.
+
+use slung_tasks::{ResetMode, Rng, Task};
+use slung_vecenv::{VecEnv, VecEnvConfig};
+
+fn env(task: &str, n: usize, seed: u64, threads: usize) -> VecEnv {
+    VecEnv::new(
+        Task::builtin(task).unwrap(),
+        VecEnvConfig {
+            num_envs: n,
+            seed,
+            threads,
+            mode: ResetMode::Train,
+            auto_reset: true,
+        },
+    )
+    .unwrap()
+}
+
+fn random_actions(rng: &mut Rng, len: usize) -> Vec<f32> {
+    (0..len).map(|_| rng.uniform(-1.0, 1.0) as f32).collect()
+}
+
+/// Same seed, 1 vs 2 threads: bit-identical observations, rewards, flags, states, logs,
+/// over enough steps to include crashes and resets.
+#[test]
+fn results_are_bit_identical_across_thread_counts() {
+    let mut a = env("hover3", 150, 42, 1);
+    let mut b = env("hover3", 150, 42, 2);
+    let mut rng = Rng::new(9, 9);
+    let mut resets = 0;
+    for _ in 0..300 {
+        let act = random_actions(&mut rng, 150 * 12);
+        a.step(&act).unwrap();
+        b.step(&act).unwrap();
+        assert_eq!(a.observations(), b.observations());
+        assert_eq!(a.rewards(), b.rewards());
+        assert_eq!(a.terminated(), b.terminated());
+        assert_eq!(a.truncated(), b.truncated());
+        resets += a.terminated().iter().filter(|&&t| t == 1).count();
+    }
+    assert_eq!(a.states(), b.states());
+    assert_eq!(a.take_log(), b.take_log());
+    assert!(resets > 10, "random actions should crash some envs ({resets})");
+}
+
+#[test]
+fn different_seeds_draw_different_starts() {
+    let a = env("hover1", 4, 1, 1);
+    let b = env("hover1", 4, 2, 1);
+    assert_ne!(a.observations(), b.observations());
+    // Envs of one run differ from each other too.
+    assert_ne!(a.state(0), a.state(1));
+}
+
+/// After the time limit: truncated = 1, terminated = 0, the observation is the fresh
+/// episode's, episode length restarts, and the log counts a time-out.
+#[test]
+fn auto_reset_at_time_limit() {
+    let mut e = env("hover1", 3, 0, 1);
+    let max = e.task().max_episode_steps();
+    e.set_episode_lengths(&[max - 2, 0, 5]).unwrap();
+    let hover = (e.task().model().static_hover_thrusts()[0] / e.task().model().max_collective_thrust() * 2.0 - 1.0) as f32;
+    let act: Vec<f32> = [0.0, 0.0, 0.0, hover].repeat(3);
+    e.step(&act).unwrap();
+    assert_eq!(e.truncated(), &[0, 0, 0]);
+    let before = e.state(0).to_vec();
+    e.step(&act).unwrap();
+    assert_eq!(e.truncated()[0], 1);
+    assert_eq!(e.terminated()[0], 0);
+    assert_eq!(e.episode_lengths()[0], 0);
+    assert_eq!(e.episode_lengths()[1], 2);
+    assert_ne!(e.state(0), &before[..]);
+    let f = e.finished(0).unwrap();
+    assert!(f.truncated && f.steps == max);
+    let log = e.take_log();
+    let get = |k: &str| log.iter().find(|(n, _)| n == k).unwrap().1;
+    assert_eq!(get("episode/timeouts"), 1.0);
+    assert_eq!(get("episode/count"), 1.0);
+    assert!(e.set_episode_lengths(&[1, 2]).is_err());
+}
+
+/// NaN/inf actions terminate only the affected envs and are counted; shapes are checked.
+#[test]
+fn invalid_actions_terminate_only_their_env() {
+    let mut e = env("hover3", 4, 0, 2);
+    let mut act = vec![0.0f32; 4 * 12];
+    act[12 + 3] = f32::NAN;
+    act[36] = f32::INFINITY;
+    e.step(&act).unwrap();
+    assert_eq!(e.terminated(), &[0, 1, 0, 1]);
+    assert!(e.observations().iter().all(|v| v.is_finite()));
+    let log = e.take_log();
+    assert_eq!(log.iter().find(|(n, _)| n == "env/invalid_actions").unwrap().1, 2.0);
+    let err = e.step(&act[1..]).unwrap_err().to_string();
+    assert!(err.contains("expected 48"), "{err}");
+}
+
+/// Without auto-reset a finished env is frozen until `reset`.
+#[test]
+fn eval_mode_freezes_finished_envs() {
+    let mut e = VecEnv::new(
+        Task::builtin("hover1").unwrap(),
+        VecEnvConfig {
+            num_envs: 2,
+            seed: 0,
+            threads: 1,
+            mode: ResetMode::Eval,
+            auto_reset: false,
+        },
+    )
+    .unwrap();
+    let mut act = vec![0.0f32; 8];
+    act[0] = f32::NAN;
+    e.step(&act).unwrap();
+    assert!(!e.is_active(0) && e.is_active(1));
+    let frozen = e.state(0).to_vec();
+    act[0] = 0.0;
+    e.step(&act).unwrap();
+    assert_eq!(e.state(0), &frozen[..]);
+    assert_eq!(e.rewards()[0], 0.0);
+    e.reset();
+    assert!(e.is_active(0));
+}
