@@ -1,2 +1,62 @@
-//! The `slung` binary.
-fn main() {}
+//! The `slung` command line: `sim`, `eval`, `bench`, `train`, `policy-run`.
+
+mod bench;
+mod eval;
+mod policy_run;
+mod sim;
+mod train;
+
+use clap::{Parser, Subcommand};
+
+/// slung: learning-based collaborative aerial transport.
+#[derive(Debug, Parser)]
+#[command(name = "slung", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one scripted open-loop rollout of a scenario and print the final state as JSON.
+    Sim(sim::SimArgs),
+    /// Evaluate an exported ONNX policy over N episodes and print a summary.
+    Eval(eval::EvalArgs),
+    /// Benchmarks: `dynamics` (ns per evaluation / RK4 step) and `env` (vectorized env).
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
+    /// Train a policy with rsl-rl PPO (drives python/train; installs its venv on first use).
+    Train(train::TrainArgs),
+    /// Run a policy on observations from a .npy file and write its actions as .npy.
+    PolicyRun(policy_run::PolicyRunArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Sim(a) => sim::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Bench(b) => bench::run(b),
+        Command::Train(a) => train::run(a),
+        Command::PolicyRun(a) => policy_run::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename), so a
+/// failed run never leaves a half-written file.
+pub(crate) fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let tmp = dir.join(format!(".{}.tmp{}", path.file_name().and_then(|n| n.to_str()).unwrap_or("out"), std::process::id()));
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))?;
+    Ok(())
+}

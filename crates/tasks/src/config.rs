@@ -54,7 +54,7 @@ pub struct SimConfig {
     #[serde(default = "d_control_dt")]
     pub control_dt: f64,
     /// Integration steps per control step; the dynamics step is `control_dt / substeps`.
-    /// Default 4 (5 ms RK4 steps).
+    /// Default 2 (10 ms RK4 steps).
     #[serde(default = "d_substeps")]
     pub substeps: u32,
     /// Integrator. Default RK4.
@@ -69,7 +69,7 @@ fn d_control_dt() -> f64 {
     0.02
 }
 fn d_substeps() -> u32 {
-    4
+    2
 }
 fn d_episode() -> f64 {
     8.0
@@ -230,7 +230,7 @@ pub struct ResetConfig {
 ///     [task.hover]
 ///     goal = [0.0, 0.0, 4.0]
 /// "#).unwrap();
-/// assert_eq!(cfg.sim.substeps, 4);
+/// assert_eq!(cfg.sim.substeps, 2);
 /// assert!(toml::from_str::<slung_tasks::TaskConfig>("name = 'x'\nsystem = 'hover1'\ncolour = 1\n[task.hover]\n").is_err());
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -122,7 +122,9 @@ fn non_finite_actions_terminate_and_time_limit_truncates() {
 }
 
 /// The default integration step is accurate: over 5 s under a fixed action sequence, payload
-/// positions stay within 1 cm of the same run with a 10× finer step.
+/// positions stay within 1 cm of the same run with a 10× finer step. The sequence is
+/// aggressive (the payload travels ~100 m, motors saturate); measured 0.01 mm (hover1) and
+/// 4.5 mm (hover3) at the default 2 substeps.
 #[test]
 fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
     for name in ["hover1", "hover3"] {
@@ -145,10 +147,10 @@ fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
                     .flat_map(|i| {
                         let p = i as f64;
                         [
-                            (0.3 * (2.0 * t + p).sin()) as f32,
-                            (0.3 * (1.3 * t + 2.0 * p).cos()) as f32,
+                            (0.5 * (2.0 * t + p).sin()) as f32,
+                            (0.5 * (1.3 * t + 2.0 * p).cos()) as f32,
                             (0.2 * (0.7 * t).sin()) as f32,
-                            hover + (0.05 * (3.0 * t + p).sin()) as f32,
+                            hover + (0.15 * (3.0 * t + p).sin()) as f32,
                         ]
                     })
                     .collect();
@@ -172,7 +174,7 @@ fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
 #[test]
 fn bad_configs_are_refused_naming_the_field() {
     let base = slung_tasks::builtin_toml("hover1").unwrap();
-    let e = Task::from_toml_str(&base.replace("substeps = 4", "substeps = 0"), "t").unwrap_err();
+    let e = Task::from_toml_str(&base.replace("substeps = 2", "substeps = 0"), "t").unwrap_err();
     assert!(e.to_string().contains("sim.substeps"), "{e}");
     let e = Task::from_toml_str(&base.replace("goal = [0.0, 0.0, 5.0]", "goal = [0.0, 0.0, 50.0]"), "t").unwrap_err();
     assert!(e.to_string().contains("task.hover.goal[2]"), "{e}");

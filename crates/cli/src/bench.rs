@@ -1,0 +1,199 @@
+//! `slung bench dynamics` and `slung bench env`.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Result};
+use serde::Serialize;
+use slung_dynamics::{derivative, presets, Input, Integrator, Model, Scratch, State};
+use slung_tasks::{ResetMode, Rng, Task};
+use slung_vecenv::{VecEnv, VecEnvConfig};
+
+/// Benchmarks.
+#[derive(Debug, clap::Subcommand)]
+pub enum BenchCommand {
+    /// ns per dynamics evaluation and per RK4 step, f64, one core, n = 1, 3, 6, 12.
+    Dynamics(DynArgs),
+    /// Steps the vectorized env with random actions (observations, rewards, resets included).
+    Env(EnvArgs),
+}
+
+/// Arguments of `slung bench dynamics`.
+#[derive(Debug, clap::Args)]
+pub struct DynArgs {
+    /// Seconds of measurement per figure.
+    #[arg(long, default_value_t = 1.0)]
+    seconds: f64,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+/// Arguments of `slung bench env`.
+#[derive(Debug, clap::Args)]
+pub struct EnvArgs {
+    /// Task: built-in name or TOML path.
+    #[arg(long, default_value = "hover3")]
+    task: String,
+    /// Number of envs.
+    #[arg(long, default_value_t = 1000)]
+    envs: usize,
+    /// Worker threads.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Seconds of measurement.
+    #[arg(long, default_value_t = 3.0)]
+    seconds: f64,
+    /// Write the result as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+#[derive(Debug, Serialize)]
+struct DynRow {
+    n: usize,
+    ns_per_eval: f64,
+    evals_per_s: f64,
+    ns_per_rk4_step: f64,
+}
+
+fn time_per_call(seconds: f64, mut f: impl FnMut()) -> f64 {
+    // Calibrate a batch that takes ~10 ms, then repeat batches for `seconds`.
+    let mut batch = 1u64;
+    loop {
+        let t = Instant::now();
+        for _ in 0..batch {
+            f();
+        }
+        if t.elapsed() > Duration::from_millis(10) {
+            break;
+        }
+        batch *= 2;
+    }
+    let mut best = f64::INFINITY;
+    let end = Instant::now() + Duration::from_secs_f64(seconds);
+    while Instant::now() < end {
+        let t = Instant::now();
+        for _ in 0..batch {
+            f();
+        }
+        best = best.min(t.elapsed().as_secs_f64() / batch as f64);
+    }
+    best * 1e9
+}
+
+fn dynamics(args: DynArgs) -> Result<()> {
+    let mut rows = Vec::new();
+    println!("{:>4} {:>14} {:>14} {:>16}", "n", "ns/eval", "evals/s", "ns/RK4 step");
+    for n in [1usize, 3, 6, 12] {
+        let lengths: Vec<f64> = (0..n).map(|i| 0.5 + 0.1 * i as f64).collect();
+        let model = Model::new(&presets::seed_system(&lengths))?;
+        let (state, thrust) = State::symmetric_hover(&model, [0.0, 0.0, 5.0], 0.4);
+        let values = Input::pack(&thrust, &vec![[0.1, -0.2, 0.05]; n]);
+        let input = Input::rates(&values);
+        let mut scratch = Scratch::new(&model);
+        let mut out = vec![0.0; state.as_slice().len()];
+        let eval = time_per_call(args.seconds, || {
+            derivative(&model, black_box(state.as_slice()), &input, &mut out, &mut scratch);
+            black_box(&out);
+        });
+        let mut s = state.clone();
+        let rk4 = time_per_call(args.seconds, || {
+            Integrator::Rk4.step(&model, black_box(s.as_mut_slice()), &input, 1e-4, &mut scratch);
+        });
+        println!("{n:>4} {eval:>14.1} {:>14.0} {rk4:>16.1}", 1e9 / eval);
+        rows.push(DynRow {
+            n,
+            ns_per_eval: eval,
+            evals_per_s: 1e9 / eval,
+            ns_per_rk4_step: rk4,
+        });
+    }
+    println!("(f64, one thread, rates input incl. controller and mixer; best batch of repeated runs)");
+    if let Some(p) = args.json {
+        crate::write_atomic(&p, serde_json::to_string_pretty(&rows)?.as_bytes())?;
+    }
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct EnvOut {
+    task: String,
+    envs: usize,
+    threads: usize,
+    env_steps_per_s: f64,
+    sim_seconds_per_s: f64,
+    control_dt: f64,
+    substeps: u32,
+    wall_s: f64,
+}
+
+fn env(args: EnvArgs) -> Result<()> {
+    if args.envs == 0 || args.threads == 0 {
+        bail!("--envs and --threads must be ≥ 1");
+    }
+    let task = Task::resolve(&args.task)?;
+    let name = task.name().to_string();
+    let dt = task.control_dt();
+    let substeps = task.config().sim.substeps;
+    let mut env = VecEnv::new(
+        task,
+        VecEnvConfig {
+            num_envs: args.envs,
+            seed: 0,
+            threads: args.threads,
+            mode: ResetMode::Train,
+            auto_reset: true,
+        },
+    )?;
+    let mut rng = Rng::new(1234, 0);
+    let mut actions = vec![0.0f32; args.envs * env.act_dim()];
+    // Warm-up.
+    for _ in 0..5 {
+        for a in &mut actions {
+            *a = rng.uniform(-1.0, 1.0) as f32;
+        }
+        env.step(&actions)?;
+    }
+    let mut steps = 0u64;
+    let mut env_time = Duration::ZERO;
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < args.seconds {
+        for a in &mut actions {
+            *a = rng.uniform(-1.0, 1.0) as f32;
+        }
+        let t = Instant::now();
+        env.step(&actions)?;
+        env_time += t.elapsed();
+        steps += 1;
+    }
+    let secs = env_time.as_secs_f64();
+    let env_steps_per_s = steps as f64 * args.envs as f64 / secs;
+    let out = EnvOut {
+        task: name,
+        envs: args.envs,
+        threads: args.threads,
+        env_steps_per_s,
+        sim_seconds_per_s: env_steps_per_s * dt,
+        control_dt: dt,
+        substeps,
+        wall_s: secs,
+    };
+    println!(
+        "{}: {} envs, {} threads: {:.0} env steps/s, {:.0} simulated s/s (control dt {} s, {} RK4 substeps)",
+        out.task, out.envs, out.threads, out.env_steps_per_s, out.sim_seconds_per_s, dt, substeps
+    );
+    if let Some(p) = args.json {
+        crate::write_atomic(&p, serde_json::to_string_pretty(&out)?.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Runs a benchmark.
+pub fn run(cmd: BenchCommand) -> Result<()> {
+    match cmd {
+        BenchCommand::Dynamics(a) => dynamics(a),
+        BenchCommand::Env(a) => env(a),
+    }
+}

@@ -1,0 +1,214 @@
+//! `slung eval --policy FILE [--episodes N] [--seed S] [--json OUT]`.
+
+use std::path::PathBuf;
+
+use anyhow::{anyhow, Context, Result};
+use serde::Serialize;
+use slung_policy_runtime::Policy;
+use slung_tasks::config::TaskKindConfig;
+use slung_tasks::{ResetMode, Task, Termination};
+use slung_vecenv::{VecEnv, VecEnvConfig};
+
+/// Arguments of `slung eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// ONNX policy exported by `slung train` (its metadata names the task).
+    #[arg(long)]
+    policy: PathBuf,
+    /// Number of episodes (run side by side).
+    #[arg(long, default_value_t = 20)]
+    episodes: usize,
+    /// Seed of the eval start states.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Write the summary as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Task override (built-in name or TOML) for a policy without `slung.task` metadata.
+    #[arg(long)]
+    task: Option<String>,
+    /// Worker threads (0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+#[derive(Debug, Serialize)]
+struct MeanMax {
+    mean: Option<f64>,
+    max: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct Mean {
+    mean: f64,
+}
+
+#[derive(Debug, Serialize, Clone)]
+struct EpisodeOut {
+    episode: usize,
+    crashed: bool,
+    termination: Option<String>,
+    crash_position: Option<[f64; 3]>,
+    impact_speed_mps: Option<f64>,
+    duration_s: f64,
+    final_position_error_m: Option<f64>,
+    final_speed_mps: Option<f64>,
+    episode_return: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct EvalOut {
+    task: String,
+    episodes: usize,
+    crashes: usize,
+    final_position_error_m: MeanMax,
+    final_speed_mps: MeanMax,
+    episode_return: Mean,
+    policy: String,
+    seed: u64,
+    episode_seconds: f64,
+    per_episode: Vec<EpisodeOut>,
+}
+
+fn mean_max(v: &[f64]) -> MeanMax {
+    if v.is_empty() {
+        return MeanMax { mean: None, max: None };
+    }
+    MeanMax {
+        mean: Some(v.iter().sum::<f64>() / v.len() as f64),
+        max: Some(v.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
+    }
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// Runs `slung eval`.
+pub fn run(args: EvalArgs) -> Result<()> {
+    if args.episodes == 0 {
+        anyhow::bail!("--episodes must be ≥ 1");
+    }
+    let policy = Policy::load(&args.policy).with_context(|| format!("loading policy {}", args.policy.display()))?;
+    let task = match &args.task {
+        Some(t) => Task::resolve(t)?,
+        None => {
+            let text = policy.metadata().get("slung.task").ok_or_else(|| {
+                anyhow!("{} has no `slung.task` metadata; pass --task NAME_OR_TOML", args.policy.display())
+            })?;
+            Task::from_toml_str(text, &format!("{} metadata", args.policy.display()))?
+        }
+    };
+    policy
+        .expect_sizes(task.obs_dim(), task.act_dim())
+        .with_context(|| format!("policy {} does not fit task {}", args.policy.display(), task.name()))?;
+    let goal = match &task.config().task {
+        TaskKindConfig::Hover(h) => glam::DVec3::from_array(h.goal),
+    };
+    let name = task.name().to_string();
+    let n_quads = task.model().n();
+    let dt = task.control_dt();
+    let max_steps = task.max_episode_steps() as usize;
+    let window = ((1.0 / dt).round() as usize).clamp(1, max_steps);
+    let n = args.episodes;
+    let mut env = VecEnv::new(
+        task,
+        VecEnvConfig {
+            num_envs: n,
+            seed: args.seed,
+            threads: args.threads,
+            mode: ResetMode::Eval,
+            auto_reset: false,
+        },
+    )?;
+    let model = env.task().model().clone();
+    let mut actions = vec![0.0f32; n * env.act_dim()];
+    let mut dist_sum = vec![0.0; n];
+    let mut speed_sum = vec![0.0; n];
+    let mut window_steps = vec![0usize; n];
+    let mut episodes: Vec<Option<EpisodeOut>> = vec![None; n];
+    for step in 0..max_steps {
+        policy.run(env.observations(), &mut actions)?;
+        let was_active: Vec<bool> = (0..n).map(|e| env.is_active(e)).collect();
+        env.step(&actions)?;
+        for e in (0..n).filter(|&e| was_active[e]) {
+            let fin = env.finished(e).copied();
+            let terminated = fin.is_some_and(|f| f.termination.is_some());
+            if !terminated && step + window >= max_steps {
+                let s = slung_dynamics::StateRef::new(env.state(e), model.layout());
+                dist_sum[e] += (s.payload_position() - goal).length();
+                speed_sum[e] += s.payload_velocity().length();
+                window_steps[e] += 1;
+            }
+            if let Some(f) = fin {
+                let (crashed, what, pos, speed) = match f.termination {
+                    Some(Termination::Crash(c)) => (true, Some(c.kind.name().to_string()), Some(c.position.to_array()), Some(c.impact_speed)),
+                    Some(Termination::Diverged) => (false, Some("diverged".into()), None, None),
+                    Some(Termination::InvalidAction) => (false, Some("invalid_action".into()), None, None),
+                    None => (false, None, None, None),
+                };
+                let full = window_steps[e] == window;
+                episodes[e] = Some(EpisodeOut {
+                    episode: e,
+                    crashed,
+                    termination: what,
+                    crash_position: pos,
+                    impact_speed_mps: speed,
+                    duration_s: f64::from(f.steps) * dt,
+                    final_position_error_m: full.then(|| dist_sum[e] / window as f64),
+                    final_speed_mps: full.then(|| speed_sum[e] / window as f64),
+                    episode_return: f.ret,
+                });
+            }
+        }
+    }
+    let per_episode: Vec<EpisodeOut> = episodes.into_iter().map(|e| e.expect("every eval episode ends at the time limit")).collect();
+    let crashes = per_episode.iter().filter(|e| e.crashed).count();
+    let errs: Vec<f64> = per_episode.iter().filter_map(|e| e.final_position_error_m).collect();
+    let speeds: Vec<f64> = per_episode.iter().filter_map(|e| e.final_speed_mps).collect();
+    let out = EvalOut {
+        task: name.clone(),
+        episodes: n,
+        crashes,
+        final_position_error_m: mean_max(&errs),
+        final_speed_mps: mean_max(&speeds),
+        episode_return: Mean {
+            mean: per_episode.iter().map(|e| e.episode_return).sum::<f64>() / n as f64,
+        },
+        policy: args.policy.display().to_string(),
+        seed: args.seed,
+        episode_seconds: max_steps as f64 * dt,
+        per_episode,
+    };
+    println!(
+        "policy {}  task {} (n = {})  {} episodes of {:.1} s  seed {}",
+        out.policy, out.task, n_quads, n, out.episode_seconds, out.seed
+    );
+    println!("{:>7} {:>10} {:>10} {:>16} {:>18} {:>10}", "episode", "end", "length s", "final error m", "final speed m/s", "return");
+    for e in &out.per_episode {
+        println!(
+            "{:>7} {:>10} {:>10.2} {:>16} {:>18} {:>10.1}",
+            e.episode,
+            e.termination.as_deref().unwrap_or("time"),
+            e.duration_s,
+            fmt_opt(e.final_position_error_m, 3),
+            fmt_opt(e.final_speed_mps, 3),
+            e.episode_return
+        );
+    }
+    println!(
+        "summary: crashes {}/{}  final position error mean {} max {} m  final speed mean {} max {} m/s  return mean {:.1}",
+        out.crashes,
+        out.episodes,
+        fmt_opt(out.final_position_error_m.mean, 3),
+        fmt_opt(out.final_position_error_m.max, 3),
+        fmt_opt(out.final_speed_mps.mean, 3),
+        fmt_opt(out.final_speed_mps.max, 3),
+        out.episode_return.mean
+    );
+    println!("(final values are averaged over the last {:.1} s of each episode that did not end early)", window as f64 * dt);
+    if let Some(p) = &args.json {
+        crate::write_atomic(p, serde_json::to_string_pretty(&out)?.as_bytes())?;
+    }
+    Ok(())
+}
