@@ -85,7 +85,10 @@ fn time_per_call(seconds: f64, mut f: impl FnMut()) -> f64 {
 
 fn dynamics(args: DynArgs) -> Result<()> {
     let mut rows = Vec::new();
-    println!("{:>4} {:>14} {:>14} {:>16}", "n", "ns/eval", "evals/s", "ns/RK4 step");
+    println!(
+        "{:>4} {:>14} {:>14} {:>16}",
+        "n", "ns/eval", "evals/s", "ns/RK4 step"
+    );
     for n in [1usize, 3, 6, 12] {
         let lengths: Vec<f64> = (0..n).map(|i| 0.5 + 0.1 * i as f64).collect();
         let model = Model::new(&presets::seed_system(&lengths))?;
@@ -95,12 +98,24 @@ fn dynamics(args: DynArgs) -> Result<()> {
         let mut scratch = Scratch::new(&model);
         let mut out = vec![0.0; state.as_slice().len()];
         let eval = time_per_call(args.seconds, || {
-            derivative(&model, black_box(state.as_slice()), &input, &mut out, &mut scratch);
+            derivative(
+                &model,
+                black_box(state.as_slice()),
+                &input,
+                &mut out,
+                &mut scratch,
+            );
             black_box(&out);
         });
         let mut s = state.clone();
         let rk4 = time_per_call(args.seconds, || {
-            Integrator::Rk4.step(&model, black_box(s.as_mut_slice()), &input, 1e-4, &mut scratch);
+            Integrator::Rk4.step(
+                &model,
+                black_box(s.as_mut_slice()),
+                &input,
+                1e-4,
+                &mut scratch,
+            );
         });
         println!("{n:>4} {eval:>14.1} {:>14.0} {rk4:>16.1}", 1e9 / eval);
         rows.push(DynRow {
@@ -110,7 +125,9 @@ fn dynamics(args: DynArgs) -> Result<()> {
             ns_per_rk4_step: rk4,
         });
     }
-    println!("(f64, one thread, rates input incl. controller and mixer; best batch of repeated runs)");
+    println!(
+        "(f64, one thread, rates input incl. controller and mixer; best batch of repeated runs)"
+    );
     if let Some(p) = args.json {
         crate::write_atomic(&p, serde_json::to_string_pretty(&rows)?.as_bytes())?;
     }

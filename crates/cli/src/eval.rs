@@ -72,7 +72,10 @@ struct EvalOut {
 
 fn mean_max(v: &[f64]) -> MeanMax {
     if v.is_empty() {
-        return MeanMax { mean: None, max: None };
+        return MeanMax {
+            mean: None,
+            max: None,
+        };
     }
     MeanMax {
         mean: Some(v.iter().sum::<f64>() / v.len() as f64),
@@ -89,19 +92,29 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if args.episodes == 0 {
         anyhow::bail!("--episodes must be ≥ 1");
     }
-    let policy = Policy::load(&args.policy).with_context(|| format!("loading policy {}", args.policy.display()))?;
+    let policy = Policy::load(&args.policy)
+        .with_context(|| format!("loading policy {}", args.policy.display()))?;
     let task = match &args.task {
         Some(t) => Task::resolve(t)?,
         None => {
             let text = policy.metadata().get("slung.task").ok_or_else(|| {
-                anyhow!("{} has no `slung.task` metadata; pass --task NAME_OR_TOML", args.policy.display())
+                anyhow!(
+                    "{} has no `slung.task` metadata; pass --task NAME_OR_TOML",
+                    args.policy.display()
+                )
             })?;
             Task::from_toml_str(text, &format!("{} metadata", args.policy.display()))?
         }
     };
     policy
         .expect_sizes(task.obs_dim(), task.act_dim())
-        .with_context(|| format!("policy {} does not fit task {}", args.policy.display(), task.name()))?;
+        .with_context(|| {
+            format!(
+                "policy {} does not fit task {}",
+                args.policy.display(),
+                task.name()
+            )
+        })?;
     let goal = match &task.config().task {
         TaskKindConfig::Hover(h) => glam::DVec3::from_array(h.goal),
     };
@@ -142,9 +155,16 @@ pub fn run(args: EvalArgs) -> Result<()> {
             }
             if let Some(f) = fin {
                 let (crashed, what, pos, speed) = match f.termination {
-                    Some(Termination::Crash(c)) => (true, Some(c.kind.name().to_string()), Some(c.position.to_array()), Some(c.impact_speed)),
+                    Some(Termination::Crash(c)) => (
+                        true,
+                        Some(c.kind.name().to_string()),
+                        Some(c.position.to_array()),
+                        Some(c.impact_speed),
+                    ),
                     Some(Termination::Diverged) => (false, Some("diverged".into()), None, None),
-                    Some(Termination::InvalidAction) => (false, Some("invalid_action".into()), None, None),
+                    Some(Termination::InvalidAction) => {
+                        (false, Some("invalid_action".into()), None, None)
+                    }
                     None => (false, None, None, None),
                 };
                 let full = window_steps[e] == window;
@@ -162,10 +182,19 @@ pub fn run(args: EvalArgs) -> Result<()> {
             }
         }
     }
-    let per_episode: Vec<EpisodeOut> = episodes.into_iter().map(|e| e.expect("every eval episode ends at the time limit")).collect();
+    let per_episode: Vec<EpisodeOut> = episodes
+        .into_iter()
+        .map(|e| e.expect("every eval episode ends at the time limit"))
+        .collect();
     let crashes = per_episode.iter().filter(|e| e.crashed).count();
-    let errs: Vec<f64> = per_episode.iter().filter_map(|e| e.final_position_error_m).collect();
-    let speeds: Vec<f64> = per_episode.iter().filter_map(|e| e.final_speed_mps).collect();
+    let errs: Vec<f64> = per_episode
+        .iter()
+        .filter_map(|e| e.final_position_error_m)
+        .collect();
+    let speeds: Vec<f64> = per_episode
+        .iter()
+        .filter_map(|e| e.final_speed_mps)
+        .collect();
     let out = EvalOut {
         task: name.clone(),
         episodes: n,
@@ -184,7 +213,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
         "policy {}  task {} (n = {})  {} episodes of {:.1} s  seed {}",
         out.policy, out.task, n_quads, n, out.episode_seconds, out.seed
     );
-    println!("{:>7} {:>10} {:>10} {:>16} {:>18} {:>10}", "episode", "end", "length s", "final error m", "final speed m/s", "return");
+    println!(
+        "{:>7} {:>10} {:>10} {:>16} {:>18} {:>10}",
+        "episode", "end", "length s", "final error m", "final speed m/s", "return"
+    );
     for e in &out.per_episode {
         println!(
             "{:>7} {:>10} {:>10.2} {:>16} {:>18} {:>10.1}",
@@ -206,7 +238,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
         fmt_opt(out.final_speed_mps.max, 3),
         out.episode_return.mean
     );
-    println!("(final values are averaged over the last {:.1} s of each episode that did not end early)", window as f64 * dt);
+    println!(
+        "(final values are averaged over the last {:.1} s of each episode that did not end early)",
+        window as f64 * dt
+    );
     if let Some(p) = &args.json {
         crate::write_atomic(p, serde_json::to_string_pretty(&out)?.as_bytes())?;
     }

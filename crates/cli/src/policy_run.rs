@@ -24,13 +24,22 @@ pub struct PolicyRunArgs {
 /// Runs `slung policy-run`.
 pub fn run(args: PolicyRunArgs) -> Result<()> {
     let policy = Policy::load(&args.policy)?;
-    let bytes = std::fs::read(&args.obs).with_context(|| format!("reading {}", args.obs.display()))?;
-    let npy = npyz::NpyFile::new(&bytes[..]).with_context(|| format!("{} is not a .npy file", args.obs.display()))?;
+    let bytes =
+        std::fs::read(&args.obs).with_context(|| format!("reading {}", args.obs.display()))?;
+    let npy = npyz::NpyFile::new(&bytes[..])
+        .with_context(|| format!("{} is not a .npy file", args.obs.display()))?;
     let shape = npy.shape().to_vec();
     if shape.len() != 2 || shape[1] as usize != policy.obs_dim() {
-        bail!("{}: expected shape (batch, {}), got {:?}", args.obs.display(), policy.obs_dim(), shape);
+        bail!(
+            "{}: expected shape (batch, {}), got {:?}",
+            args.obs.display(),
+            policy.obs_dim(),
+            shape
+        );
     }
-    let obs: Vec<f32> = npy.into_vec().with_context(|| format!("{}: expected float32 data", args.obs.display()))?;
+    let obs: Vec<f32> = npy
+        .into_vec()
+        .with_context(|| format!("{}: expected float32 data", args.obs.display()))?;
     let batch = shape[0] as usize;
     let mut actions = vec![0.0f32; batch * policy.act_dim()];
     policy.run(&obs, &mut actions)?;

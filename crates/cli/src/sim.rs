@@ -35,8 +35,14 @@ struct Scenario {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 enum InputSpec {
-    Wrench { thrust: Vec<f64>, moment: Vec<[f64; 3]> },
-    Rates { thrust: Vec<f64>, body_rates: Vec<[f64; 3]> },
+    Wrench {
+        thrust: Vec<f64>,
+        moment: Vec<[f64; 3]>,
+    },
+    Rates {
+        thrust: Vec<f64>,
+        body_rates: Vec<[f64; 3]>,
+    },
 }
 
 #[derive(Debug, Deserialize)]
@@ -61,39 +67,89 @@ struct SimOut {
 
 fn parse_system(v: serde_json::Value) -> Result<SystemSpec> {
     if v.get("preset").is_some() {
-        let p: PresetRef = serde_path_to_error::deserialize(v).map_err(|e| anyhow!("system.{}: {}", e.path(), e.inner()))?;
+        let p: PresetRef = serde_path_to_error::deserialize(v)
+            .map_err(|e| anyhow!("system.{}: {}", e.path(), e.inner()))?;
         return presets::by_name(&p.preset).map_err(|e| anyhow!("system.preset: {e}"));
     }
     serde_path_to_error::deserialize(v).map_err(|e| anyhow!("system.{}: {}", e.path(), e.inner()))
 }
 
+/// A validated scenario.
+struct Loaded {
+    model: Model,
+    state: slung_dynamics::State,
+    values: Vec<f64>,
+    mode: slung_dynamics::InputMode,
+    duration: f64,
+    dt: f64,
+    integrator: Integrator,
+}
+
 /// Parses and validates a scenario; errors name the field.
-fn load(text: &str) -> Result<(Model, slung_dynamics::State, Vec<f64>, slung_dynamics::InputMode, f64, f64, Integrator)> {
+fn load(text: &str) -> Result<Loaded> {
     let de = &mut serde_json::Deserializer::from_str(text);
-    let sc: Scenario = serde_path_to_error::deserialize(de).map_err(|e| anyhow!("scenario field `{}`: {}", e.path(), e.inner()))?;
+    let sc: Scenario = serde_path_to_error::deserialize(de)
+        .map_err(|e| anyhow!("scenario field `{}`: {}", e.path(), e.inner()))?;
     let spec = parse_system(sc.system)?;
     let model = Model::new(&spec).map_err(|e| anyhow!("system: {e}"))?;
-    let state = sc.state.to_state(&model).map_err(|e| anyhow!("state: {e}"))?;
+    let state = sc
+        .state
+        .to_state(&model)
+        .map_err(|e| anyhow!("state: {e}"))?;
     let n = model.n();
     let (mode, thrust, vecs, names) = match &sc.input {
-        InputSpec::Wrench { thrust, moment } => (slung_dynamics::InputMode::Wrench, thrust, moment, ("input.wrench.thrust", "input.wrench.moment")),
-        InputSpec::Rates { thrust, body_rates } => (slung_dynamics::InputMode::Rates, thrust, body_rates, ("input.rates.thrust", "input.rates.body_rates")),
+        InputSpec::Wrench { thrust, moment } => (
+            slung_dynamics::InputMode::Wrench,
+            thrust,
+            moment,
+            ("input.wrench.thrust", "input.wrench.moment"),
+        ),
+        InputSpec::Rates { thrust, body_rates } => (
+            slung_dynamics::InputMode::Rates,
+            thrust,
+            body_rates,
+            ("input.rates.thrust", "input.rates.body_rates"),
+        ),
     };
     if thrust.len() != n {
-        bail!("scenario field `{}`: expected {n} values (one per quad), got {}", names.0, thrust.len());
+        bail!(
+            "scenario field `{}`: expected {n} values (one per quad), got {}",
+            names.0,
+            thrust.len()
+        );
     }
     if vecs.len() != n {
-        bail!("scenario field `{}`: expected {n} vectors (one per quad), got {}", names.1, vecs.len());
+        bail!(
+            "scenario field `{}`: expected {n} vectors (one per quad), got {}",
+            names.1,
+            vecs.len()
+        );
     }
     let values = Input::pack(thrust, vecs);
-    Input { mode, values: &values }.validate(n).map_err(|e| anyhow!("input: {e}"))?;
+    Input {
+        mode,
+        values: &values,
+    }
+    .validate(n)
+    .map_err(|e| anyhow!("input: {e}"))?;
     if !(sc.dt.is_finite() && sc.dt > 0.0) {
         bail!("scenario field `dt`: must be > 0, got {}", sc.dt);
     }
     if !(sc.duration.is_finite() && sc.duration >= 0.0) {
-        bail!("scenario field `duration`: must be ≥ 0, got {}", sc.duration);
+        bail!(
+            "scenario field `duration`: must be ≥ 0, got {}",
+            sc.duration
+        );
     }
-    Ok((model, state, values, mode, sc.duration, sc.dt, sc.integrator))
+    Ok(Loaded {
+        model,
+        state,
+        values,
+        mode,
+        duration: sc.duration,
+        dt: sc.dt,
+        integrator: sc.integrator,
+    })
 }
 
 fn csv_header(model: &Model) -> String {
@@ -129,9 +185,21 @@ pub fn run(args: SimArgs) -> Result<()> {
     if args.every == 0 {
         bail!("--every must be ≥ 1");
     }
-    let text = std::fs::read_to_string(&args.scenario).with_context(|| format!("reading {}", args.scenario.display()))?;
-    let (model, mut state, values, mode, duration, dt, integrator) = load(&text).with_context(|| format!("in {}", args.scenario.display()))?;
-    let input = Input { mode, values: &values };
+    let text = std::fs::read_to_string(&args.scenario)
+        .with_context(|| format!("reading {}", args.scenario.display()))?;
+    let Loaded {
+        model,
+        mut state,
+        values,
+        mode,
+        duration,
+        dt,
+        integrator,
+    } = load(&text).with_context(|| format!("in {}", args.scenario.display()))?;
+    let input = Input {
+        mode,
+        values: &values,
+    };
     let steps = (duration / dt).round() as usize;
     let mut scratch = Scratch::new(&model);
     let mut csv = args.out.as_ref().map(|_| csv_header(&model));
@@ -141,7 +209,10 @@ pub fn run(args: SimArgs) -> Result<()> {
     for k in 1..=steps {
         integrator.step(&model, state.as_mut_slice(), &input, dt, &mut scratch);
         if !state.view().is_finite() {
-            bail!("the state became non-finite at t = {} s (step {k}); try a smaller dt", k as f64 * dt);
+            bail!(
+                "the state became non-finite at t = {} s (step {k}); try a smaller dt",
+                k as f64 * dt
+            );
         }
         if let Some(c) = csv.as_mut() {
             if k % args.every == 0 || k == steps {

@@ -27,7 +27,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let root = repo_root();
     let script = root.join("scripts/train.sh");
     if !script.exists() {
-        bail!("{} not found; set SLUNG_ROOT to the slung checkout", script.display());
+        bail!(
+            "{} not found; set SLUNG_ROOT to the slung checkout",
+            script.display()
+        );
     }
     let status = Command::new("bash")
         .arg(&script)

@@ -14,11 +14,27 @@ fn bench(c: &mut Criterion) {
         let mut scratch = Scratch::new(&model);
         let mut out = vec![0.0; state.as_slice().len()];
         group.bench_with_input(BenchmarkId::new("eval", n), &n, |b, _| {
-            b.iter(|| derivative(&model, black_box(state.as_slice()), &input, &mut out, &mut scratch))
+            b.iter(|| {
+                derivative(
+                    &model,
+                    black_box(state.as_slice()),
+                    &input,
+                    &mut out,
+                    &mut scratch,
+                )
+            })
         });
         let mut s = state.clone();
         group.bench_with_input(BenchmarkId::new("rk4_step", n), &n, |b, _| {
-            b.iter(|| Integrator::Rk4.step(&model, black_box(s.as_mut_slice()), &input, 1e-4, &mut scratch))
+            b.iter(|| {
+                Integrator::Rk4.step(
+                    &model,
+                    black_box(s.as_mut_slice()),
+                    &input,
+                    1e-4,
+                    &mut scratch,
+                )
+            })
         });
     }
     group.finish();

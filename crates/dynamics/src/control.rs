@@ -30,7 +30,12 @@ impl MotorMixer {
         let bx = 0.25 * m.x / self.d;
         let by = 0.25 * m.y / self.d;
         let bz = 0.25 * m.z / self.kappa;
-        [a - bx - by + bz, a + bx + by + bz, a + bx - by - bz, a - bx + by - bz]
+        [
+            a - bx - by + bz,
+            a + bx + by + bz,
+            a + bx - by - bz,
+            a - bx + by - bz,
+        ]
     }
 
     /// Collective thrust [N] and body moment [N m] of the given motor thrusts [N].
@@ -66,7 +71,10 @@ impl ActuatorModel {
             if v.is_finite() && v > 0.0 {
                 Ok(v)
             } else {
-                Err(DynamicsError::param(format!("actuator.{field}"), format!("must be finite and > 0, got {v}")))
+                Err(DynamicsError::param(
+                    format!("actuator.{field}"),
+                    format!("must be finite and > 0, got {v}"),
+                ))
             }
         };
         let arm = pos("arm_length", spec.arm_length)?;
@@ -120,7 +128,13 @@ impl ActuatorModel {
     ///
     /// The controller asks for `M = J (K ⊙ (Ω_cmd − Ω)) + Ω × J Ω`.
     #[inline]
-    pub fn rate_control(&self, j: &DMat3, omega: DVec3, f_cmd: f64, rate_cmd: DVec3) -> (f64, DVec3) {
+    pub fn rate_control(
+        &self,
+        j: &DMat3,
+        omega: DVec3,
+        f_cmd: f64,
+        rate_cmd: DVec3,
+    ) -> (f64, DVec3) {
         let cmd = rate_cmd.clamp(-self.max_body_rate, self.max_body_rate);
         let m_des = *j * (self.rate_gain * (cmd - omega)) + omega.cross(*j * omega);
         let motors = self.saturate(f_cmd, m_des);

@@ -112,7 +112,13 @@ fn solve_spd6(a: &mut [[f64; 6]; 6], b: &mut [f64; 6]) {
 ///
 /// `state`, `out` must have the model's layout length and `input.values` `4 n` entries (checked
 /// in debug builds only: this is the hot path; validate inputs once at the boundary).
-pub fn derivative(model: &Model, state: &[f64], input: &Input<'_>, out: &mut [f64], scratch: &mut Scratch) -> Derived {
+pub fn derivative(
+    model: &Model,
+    state: &[f64],
+    input: &Input<'_>,
+    out: &mut [f64],
+    scratch: &mut Scratch,
+) -> Derived {
     let layout = model.layout();
     let n = model.n();
     debug_assert_eq!(state.len(), layout.len());
@@ -140,7 +146,11 @@ pub fn derivative(model: &Model, state: &[f64], input: &Input<'_>, out: &mut [f6
         let iv = &input.values[4 * i..4 * i + 4];
         let (f, m) = match input.mode {
             InputMode::Wrench => (iv[0], DVec3::new(iv[1], iv[2], iv[3])),
-            InputMode::Rates => model.actuator.rate_control(&qp.inertia, om, iv[0], DVec3::new(iv[1], iv[2], iv[3])),
+            InputMode::Rates => {
+                model
+                    .actuator
+                    .rate_control(&qp.inertia, om, iv[0], DVec3::new(iv[1], iv[2], iv[3]))
+            }
         };
         scratch.thrust[i] = f;
         scratch.moment[i] = m;
@@ -163,7 +173,11 @@ pub fn derivative(model: &Model, state: &[f64], input: &Input<'_>, out: &mut [f6
         // Kinematics of link and quad.
         set_v3(out, lo, w.cross(q));
         set_quat(out, qo, quat_rate(qi, om));
-        set_v3(out, qo + 4, qp.inertia_inv * (m - om.cross(qp.inertia * om)));
+        set_v3(
+            out,
+            qo + 4,
+            qp.inertia_inv * (m - om.cross(qp.inertia * om)),
+        );
     }
 
     let (y, w0dot) = if centre {
@@ -190,7 +204,8 @@ pub fn derivative(model: &Model, state: &[f64], input: &Input<'_>, out: &mut [f6
         if !centre {
             wv += scratch.c[i] - r0 * qp.attachment.cross(w0dot);
         }
-        let wdot = q.cross(wv) / qp.link_length - q.cross(scratch.u[i]) / (qp.mass * qp.link_length);
+        let wdot =
+            q.cross(wv) / qp.link_length - q.cross(scratch.u[i]) / (qp.mass * qp.link_length);
         set_v3(out, lo + 3, wdot);
     }
 
@@ -207,7 +222,12 @@ pub fn derivative(model: &Model, state: &[f64], input: &Input<'_>, out: &mut [f6
 
 /// Link tensions T_i [N] (positive = taut) at `state` under `input`:
 /// `T_i = m_i q_iᵀ(y − R0 (rho_i × Omega0dot) + c_i) + m_i l_i |omega_i|² − q_iᵀ u_i`.
-pub fn link_tensions(model: &Model, state: &[f64], input: &Input<'_>, scratch: &mut Scratch) -> Vec<f64> {
+pub fn link_tensions(
+    model: &Model,
+    state: &[f64],
+    input: &Input<'_>,
+    scratch: &mut Scratch,
+) -> Vec<f64> {
     let mut out = vec![0.0; state.len()];
     let d = derivative(model, state, input, &mut out, scratch);
     let y = d.payload_acceleration + model.gravity * DVec3::Z;
@@ -223,7 +243,8 @@ pub fn link_tensions(model: &Model, state: &[f64], input: &Input<'_>, scratch: &
             let w = v3(state, layout.link(i) + 3);
             let c = r0 * w0.cross(w0.cross(qp.attachment));
             let acc = y - r0 * qp.attachment.cross(d.payload_angular_acceleration) + c;
-            qp.mass * q.dot(acc) + qp.mass * qp.link_length * w.length_squared() - q.dot(scratch.u[i])
+            qp.mass * q.dot(acc) + qp.mass * qp.link_length * w.length_squared()
+                - q.dot(scratch.u[i])
         })
         .collect()
 }

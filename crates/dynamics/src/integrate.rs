@@ -23,7 +23,14 @@ impl Integrator {
     /// Advances `state` by `dt` [s] with `input` held constant over the step.
     ///
     /// `scratch` must have been made for `model`; `state` must have the model's layout.
-    pub fn step(self, model: &Model, state: &mut [f64], input: &Input<'_>, dt: f64, scratch: &mut Scratch) {
+    pub fn step(
+        self,
+        model: &Model,
+        state: &mut [f64],
+        input: &Input<'_>,
+        dt: f64,
+        scratch: &mut Scratch,
+    ) {
         let mut stages = std::mem::take(&mut scratch.stages);
         match self {
             Integrator::Euler => {

@@ -48,7 +48,10 @@ fn check_finite(field: &str, v: f64) -> Result<(), DynamicsError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(DynamicsError::param(field, format!("must be finite, got {v}")))
+        Err(DynamicsError::param(
+            field,
+            format!("must be finite, got {v}"),
+        ))
     }
 }
 
@@ -69,13 +72,20 @@ fn inertia_matrix(field: &str, inertia: &Inertia) -> Result<DMat3, DynamicsError
             check_finite(&format!("{field}[{r}][{c}]"), v)?;
         }
     }
-    let scale = m[0][0].abs().max(m[1][1].abs()).max(m[2][2].abs()).max(1e-300);
+    let scale = m[0][0]
+        .abs()
+        .max(m[1][1].abs())
+        .max(m[2][2].abs())
+        .max(1e-300);
     for r in 0..3 {
         for c in 0..r {
             if (m[r][c] - m[c][r]).abs() > 1e-9 * scale {
                 return Err(DynamicsError::param(
                     field,
-                    format!("must be symmetric, but [{r}][{c}] = {} ≠ [{c}][{r}] = {}", m[r][c], m[c][r]),
+                    format!(
+                        "must be symmetric, but [{r}][{c}] = {} ≠ [{c}][{r}] = {}",
+                        m[r][c], m[c][r]
+                    ),
                 ));
             }
         }
@@ -110,7 +120,10 @@ impl Model {
         check_positive("payload.mass", spec.payload.mass)?;
         let payload_inertia = inertia_matrix("payload.inertia", &spec.payload.inertia)?;
         if spec.quads.is_empty() {
-            return Err(DynamicsError::param("quads", "at least one quadrotor is needed"));
+            return Err(DynamicsError::param(
+                "quads",
+                "at least one quadrotor is needed",
+            ));
         }
         let mut quads = Vec::with_capacity(spec.quads.len());
         for (i, q) in spec.quads.iter().enumerate() {
@@ -162,7 +175,10 @@ impl Model {
     /// payload's, `f_i = (m_i + m0 / n) g`.
     pub fn static_hover_thrusts(&self) -> Vec<f64> {
         let share = self.payload_mass / self.n() as f64;
-        self.quads.iter().map(|q| (q.mass + share) * self.gravity).collect()
+        self.quads
+            .iter()
+            .map(|q| (q.mass + share) * self.gravity)
+            .collect()
     }
 
     /// Largest collective thrust of one quad [N] (4 motors at their limit).

@@ -43,9 +43,8 @@ impl<'de> Deserialize<'de> for Inertia {
         }
         use serde::de::Error;
         let entries = Vec::<Entry>::deserialize(d)?;
-        let bad = || {
-            D::Error::custom("expected 3 numbers (diagonal, kg m²) or a 3×3 matrix of numbers")
-        };
+        let bad =
+            || D::Error::custom("expected 3 numbers (diagonal, kg m²) or a 3×3 matrix of numbers");
         if entries.len() != 3 {
             return Err(bad());
         }

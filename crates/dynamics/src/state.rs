@@ -101,7 +101,12 @@ impl State {
         if data.len() != layout.len() {
             return Err(DynamicsError::state(
                 "flat",
-                format!("length {} does not match 13 + 13·{} = {}", data.len(), layout.n(), layout.len()),
+                format!(
+                    "length {} does not match 13 + 13·{} = {}",
+                    data.len(),
+                    layout.n(),
+                    layout.len()
+                ),
             ));
         }
         if let Some(k) = data.iter().position(|v| !v.is_finite()) {
@@ -140,7 +145,11 @@ impl State {
         let layout = st.layout;
         for (i, qp) in model.quads.iter().enumerate() {
             let phi = std::f64::consts::TAU * i as f64 / n as f64;
-            let q = DVec3::new(-theta.sin() * phi.cos(), -theta.sin() * phi.sin(), -theta.cos());
+            let q = DVec3::new(
+                -theta.sin() * phi.cos(),
+                -theta.sin() * phi.sin(),
+                -theta.cos(),
+            );
             set_v3(&mut st.data, layout.link(i), q);
             let u = qp.mass * model.gravity * DVec3::Z - tension * q;
             let att = DQuat::from_rotation_arc(DVec3::Z, u.normalize());
@@ -216,12 +225,14 @@ impl<'a> StateRef<'a> {
     /// Quad position `x_i = x0 + R0 rho_i − l_i q_i` [m, world].
     pub fn quad_position(&self, model: &Model, i: usize) -> DVec3 {
         let qp = &model.quads[i];
-        self.payload_position() + self.payload_attitude() * qp.attachment - qp.link_length * self.link_direction(i)
+        self.payload_position() + self.payload_attitude() * qp.attachment
+            - qp.link_length * self.link_direction(i)
     }
     /// Quad velocity `v_i = v0 + R0 (Omega0 × rho_i) − l_i (omega_i × q_i)` [m/s, world].
     pub fn quad_velocity(&self, model: &Model, i: usize) -> DVec3 {
         let qp = &model.quads[i];
-        self.payload_velocity() + self.payload_attitude() * self.payload_angular_velocity().cross(qp.attachment)
+        self.payload_velocity()
+            + self.payload_attitude() * self.payload_angular_velocity().cross(qp.attachment)
             - qp.link_length * self.link_angular_velocity(i).cross(self.link_direction(i))
     }
     /// Total mechanical energy [J]: kinetic (translation and rotation of payload and quads) plus
@@ -301,11 +312,18 @@ impl<'a> Input<'a> {
         if self.values.len() != 4 * n {
             return Err(DynamicsError::input(
                 "values",
-                format!("expected 4·{n} = {} values, got {}", 4 * n, self.values.len()),
+                format!(
+                    "expected 4·{n} = {} values, got {}",
+                    4 * n,
+                    self.values.len()
+                ),
             ));
         }
         if let Some(k) = self.values.iter().position(|v| !v.is_finite()) {
-            return Err(DynamicsError::input(format!("values[{k}]"), "must be finite"));
+            return Err(DynamicsError::input(
+                format!("values[{k}]"),
+                "must be finite",
+            ));
         }
         Ok(())
     }
@@ -365,7 +383,10 @@ pub const UNIT_TOLERANCE: f64 = 1e-6;
 
 fn finite(field: &str, v: &[f64]) -> Result<(), DynamicsError> {
     if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-        return Err(DynamicsError::state(format!("{field}[{k}]"), "must be finite"));
+        return Err(DynamicsError::state(
+            format!("{field}[{k}]"),
+            "must be finite",
+        ));
     }
     Ok(())
 }
@@ -374,7 +395,10 @@ fn unit_quat(field: &str, q: [f64; 4]) -> Result<DQuat, DynamicsError> {
     finite(field, &q)?;
     let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
     if (norm - 1.0).abs() > UNIT_TOLERANCE {
-        return Err(DynamicsError::state(field, format!("quaternion norm {norm} differs from 1 by more than {UNIT_TOLERANCE}")));
+        return Err(DynamicsError::state(
+            field,
+            format!("quaternion norm {norm} differs from 1 by more than {UNIT_TOLERANCE}"),
+        ));
     }
     Ok(DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize())
 }
@@ -387,10 +411,19 @@ impl StateSpec {
     pub fn to_state(&self, model: &Model) -> Result<State, DynamicsError> {
         let n = model.n();
         if self.links.len() != n {
-            return Err(DynamicsError::state("links", format!("expected {n} links (one per quad), got {}", self.links.len())));
+            return Err(DynamicsError::state(
+                "links",
+                format!(
+                    "expected {n} links (one per quad), got {}",
+                    self.links.len()
+                ),
+            ));
         }
         if self.quads.len() != n {
-            return Err(DynamicsError::state("quads", format!("expected {n} quads, got {}", self.quads.len())));
+            return Err(DynamicsError::state(
+                "quads",
+                format!("expected {n} quads, got {}", self.quads.len()),
+            ));
         }
         let layout = model.layout();
         let mut s = vec![0.0; layout.len()];
@@ -408,7 +441,13 @@ impl StateSpec {
             finite(&format!("links[{i}].angular_velocity"), &l.angular_velocity)?;
             let q = DVec3::from_array(l.direction);
             if (q.length() - 1.0).abs() > UNIT_TOLERANCE {
-                return Err(DynamicsError::state(f, format!("norm {} differs from 1 by more than {UNIT_TOLERANCE}", q.length())));
+                return Err(DynamicsError::state(
+                    f,
+                    format!(
+                        "norm {} differs from 1 by more than {UNIT_TOLERANCE}",
+                        q.length()
+                    ),
+                ));
             }
             let q = q.normalize();
             let w = DVec3::from_array(l.angular_velocity);
@@ -423,9 +462,20 @@ impl StateSpec {
             set_v3(&mut s, layout.link(i) + 3, w - along * q);
         }
         for (i, qd) in self.quads.iter().enumerate() {
-            finite(&format!("quads[{i}].angular_velocity"), &qd.angular_velocity)?;
-            set_quat(&mut s, layout.quad(i), unit_quat(&format!("quads[{i}].attitude"), qd.attitude)?);
-            set_v3(&mut s, layout.quad(i) + 4, DVec3::from_array(qd.angular_velocity));
+            finite(
+                &format!("quads[{i}].angular_velocity"),
+                &qd.angular_velocity,
+            )?;
+            set_quat(
+                &mut s,
+                layout.quad(i),
+                unit_quat(&format!("quads[{i}].attitude"), qd.attitude)?,
+            );
+            set_v3(
+                &mut s,
+                layout.quad(i) + 4,
+                DVec3::from_array(qd.angular_velocity),
+            );
         }
         Ok(State { data: s, layout })
     }

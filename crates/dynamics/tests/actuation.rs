@@ -34,14 +34,29 @@ fn saturated_motors_never_exceed_their_limit() {
     for _ in 0..2000 {
         let s = random_state(&mut rng, &model, 20.0);
         let values: Vec<f64> = (0..12)
-            .map(|k| if k % 4 == 0 { rng.uniform(-50.0, 200.0) } else { rng.uniform(-100.0, 100.0) })
+            .map(|k| {
+                if k % 4 == 0 {
+                    rng.uniform(-50.0, 200.0)
+                } else {
+                    rng.uniform(-100.0, 100.0)
+                }
+            })
             .collect();
         let mut ds = vec![0.0; s.as_slice().len()];
-        derivative(&model, s.as_slice(), &Input::rates(&values), &mut ds, &mut scratch);
+        derivative(
+            &model,
+            s.as_slice(),
+            &Input::rates(&values),
+            &mut ds,
+            &mut scratch,
+        );
         for i in 0..3 {
             let f = scratch.thrust[i];
             assert!(f <= 4.0 * fmax + 1e-12 && f >= 0.0, "thrust {f}");
-            let motors = model.actuator.mixer.motors_from_wrench(f, scratch.moment[i]);
+            let motors = model
+                .actuator
+                .mixer
+                .motors_from_wrench(f, scratch.moment[i]);
             for t in motors {
                 assert!(t >= -1e-9 && t <= fmax + 1e-9, "motor {t}");
                 if (t - fmax).abs() < 1e-9 {
@@ -50,7 +65,10 @@ fn saturated_motors_never_exceed_their_limit() {
             }
         }
     }
-    assert!(saturated > 100, "the test must actually saturate motors ({saturated})");
+    assert!(
+        saturated > 100,
+        "the test must actually saturate motors ({saturated})"
+    );
 }
 
 /// Desaturation keeps the commanded moment when only the collective thrust is too large.
@@ -75,7 +93,13 @@ fn rate_controller_tracks_commands_and_clips_them() {
     // 20 rad/s about z is clipped to 4 rad/s; 1 rad/s about x is kept.
     let values = [model.static_hover_thrusts()[0], 1.0, 0.0, 20.0];
     for _ in 0..500 {
-        Integrator::Rk4.step(&model, s.as_mut_slice(), &Input::rates(&values), 1e-3, &mut scratch);
+        Integrator::Rk4.step(
+            &model,
+            s.as_mut_slice(),
+            &Input::rates(&values),
+            1e-3,
+            &mut scratch,
+        );
     }
     let w = s.view().quad_angular_velocity(0);
     assert!((w.x - 1.0).abs() < 1e-3, "{w}");

@@ -6,7 +6,8 @@ mod common;
 use common::{random_state, random_system, Rng};
 use glam::{DMat3, DQuat, DVec3};
 use slung_dynamics::{
-    derivative, link_tensions, presets, Input, Integrator, Model, Scratch, State, StateLayout, StateRef,
+    derivative, link_tensions, presets, Input, Integrator, Model, Scratch, State, StateLayout,
+    StateRef,
 };
 
 fn energy(model: &Model, s: &[f64]) -> f64 {
@@ -38,13 +39,26 @@ fn energy_conserved_without_inputs_and_rk4_converges_at_order_four() {
             run(&model, &mut s, &input, dt, 2.0, Integrator::Rk4);
             drifts.push((energy(&model, s.as_slice()) - e0).abs());
         }
-        assert!(drifts[2] < 1e-5 * e0.abs().max(1.0), "n={n}: drift {drifts:?}");
+        assert!(
+            drifts[2] < 1e-5 * e0.abs().max(1.0),
+            "n={n}: drift {drifts:?}"
+        );
         // Compare consecutive halvings while the drift is above the round-off floor.
         let floor = 1e-12 * e0.abs().max(1.0);
-        let pairs: Vec<f64> = drifts.windows(2).filter(|w| w[1] > floor).map(|w| w[0] / w[1]).collect();
-        assert!(!pairs.is_empty(), "n={n}: drifts {drifts:?} all at round-off; use larger steps");
+        let pairs: Vec<f64> = drifts
+            .windows(2)
+            .filter(|w| w[1] > floor)
+            .map(|w| w[0] / w[1])
+            .collect();
+        assert!(
+            !pairs.is_empty(),
+            "n={n}: drifts {drifts:?} all at round-off; use larger steps"
+        );
         for ratio in pairs {
-            assert!(ratio > 10.0 && ratio < 40.0, "n={n}: drift ratio {ratio} (drifts {drifts:?}), expected ≈16");
+            assert!(
+                ratio > 10.0 && ratio < 40.0,
+                "n={n}: drift ratio {ratio} (drifts {drifts:?}), expected ≈16"
+            );
         }
     }
 }
@@ -78,7 +92,13 @@ fn energy_rate_equals_input_power() {
         let model = Model::new(&random_system(&mut rng, n, trial % 2 == 0)).unwrap();
         let s = random_state(&mut rng, &model, 2.0);
         let values: Vec<f64> = (0..4 * n)
-            .map(|k| if k % 4 == 0 { rng.uniform(0.0, 30.0) } else { rng.uniform(-0.5, 0.5) })
+            .map(|k| {
+                if k % 4 == 0 {
+                    rng.uniform(0.0, 30.0)
+                } else {
+                    rng.uniform(-0.5, 0.5)
+                }
+            })
             .collect();
         let input = Input::wrench(&values);
         let mut scratch = Scratch::new(&model);
@@ -86,17 +106,31 @@ fn energy_rate_equals_input_power() {
         derivative(&model, s.as_slice(), &input, &mut ds, &mut scratch);
         // Directional derivative of E along the flow, by central differences.
         let h = 1e-6;
-        let plus: Vec<f64> = s.as_slice().iter().zip(&ds).map(|(a, b)| a + h * b).collect();
-        let minus: Vec<f64> = s.as_slice().iter().zip(&ds).map(|(a, b)| a - h * b).collect();
+        let plus: Vec<f64> = s
+            .as_slice()
+            .iter()
+            .zip(&ds)
+            .map(|(a, b)| a + h * b)
+            .collect();
+        let minus: Vec<f64> = s
+            .as_slice()
+            .iter()
+            .zip(&ds)
+            .map(|(a, b)| a - h * b)
+            .collect();
         let de = (energy(&model, &plus) - energy(&model, &minus)) / (2.0 * h);
         let view = s.view();
         let power: f64 = (0..n)
             .map(|i| {
                 let u = scratch.thrust[i] * (view.quad_attitude(i) * DVec3::Z);
-                u.dot(view.quad_velocity(&model, i)) + scratch.moment[i].dot(view.quad_angular_velocity(i))
+                u.dot(view.quad_velocity(&model, i))
+                    + scratch.moment[i].dot(view.quad_angular_velocity(i))
             })
             .sum();
-        assert!((de - power).abs() < 1e-5 * power.abs().max(1.0), "trial {trial}: dE/dt {de} vs power {power}");
+        assert!(
+            (de - power).abs() < 1e-5 * power.abs().max(1.0),
+            "trial {trial}: dE/dt {de} vs power {power}"
+        );
     }
 }
 
@@ -107,7 +141,10 @@ fn symmetric_hover_is_an_equilibrium() {
     for n in [1, 3, 4] {
         let lengths: Vec<f64> = (0..n).map(|i| 0.5 + 0.25 * i as f64).collect();
         let model = Model::new(&presets::seed_system(&lengths)).unwrap();
-        let mut cases = vec![(State::hover(&model, [1.0, -2.0, 5.0]), model.static_hover_thrusts())];
+        let mut cases = vec![(
+            State::hover(&model, [1.0, -2.0, 5.0]),
+            model.static_hover_thrusts(),
+        )];
         cases.push(State::symmetric_hover(&model, [1.0, -2.0, 5.0], 0.5));
         for (state, thrust) in cases {
             let values = Input::pack(&thrust, &vec![[0.0; 3]; n]);
@@ -116,7 +153,11 @@ fn symmetric_hover_is_an_equilibrium() {
                 let mut ds = vec![0.0; state.as_slice().len()];
                 derivative(&model, state.as_slice(), &input, &mut ds, &mut scratch);
                 let max = ds.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                assert!(max < 1e-12, "n={n} {:?}: max |derivative| {max}", input.mode);
+                assert!(
+                    max < 1e-12,
+                    "n={n} {:?}: max |derivative| {max}",
+                    input.mode
+                );
             }
         }
     }
@@ -203,17 +244,31 @@ fn structured_solve_matches_dense_newton_euler() {
         let d = derivative(&model, s.as_slice(), &input, &mut ds, &mut scratch);
         let (a0, alpha0, wdot, tension) = newton_euler(&model, s.as_slice(), &thrust);
         let tol = 1e-9;
-        assert!((d.payload_acceleration - a0).length() < tol * (1.0 + a0.length()), "trial {trial}: a0");
-        assert!((d.payload_angular_acceleration - alpha0).length() < tol * (1.0 + alpha0.length()), "trial {trial}: alpha0");
+        assert!(
+            (d.payload_acceleration - a0).length() < tol * (1.0 + a0.length()),
+            "trial {trial}: a0"
+        );
+        assert!(
+            (d.payload_angular_acceleration - alpha0).length() < tol * (1.0 + alpha0.length()),
+            "trial {trial}: alpha0"
+        );
         let layout = model.layout();
         for i in 0..n {
             let o = layout.link(i) + 3;
             let got = DVec3::new(ds[o], ds[o + 1], ds[o + 2]);
-            assert!((got - wdot[i]).length() < tol * (1.0 + wdot[i].length()), "trial {trial}: omega_{i} dot");
+            assert!(
+                (got - wdot[i]).length() < tol * (1.0 + wdot[i].length()),
+                "trial {trial}: omega_{i} dot"
+            );
         }
         let t = link_tensions(&model, s.as_slice(), &input, &mut scratch);
         for i in 0..n {
-            assert!((t[i] - tension[i]).abs() < tol * (1.0 + tension[i].abs()), "trial {trial}: T_{i} {} vs {}", t[i], tension[i]);
+            assert!(
+                (t[i] - tension[i]).abs() < tol * (1.0 + tension[i].abs()),
+                "trial {trial}: T_{i} {} vs {}",
+                t[i],
+                tension[i]
+            );
         }
     }
 }
@@ -229,9 +284,21 @@ fn constraints_hold_over_long_runs() {
     let layout = model.layout();
     for k in 0..20_000 {
         let values: Vec<f64> = (0..12)
-            .map(|j| if j % 4 == 0 { 9.0 + 3.0 * ((k as f64) * 1e-3 + j as f64).sin() } else { 0.5 * ((k as f64) * 2e-3 * j as f64).cos() })
+            .map(|j| {
+                if j % 4 == 0 {
+                    9.0 + 3.0 * ((k as f64) * 1e-3 + j as f64).sin()
+                } else {
+                    0.5 * ((k as f64) * 2e-3 * j as f64).cos()
+                }
+            })
             .collect();
-        Integrator::Rk4.step(&model, s.as_mut_slice(), &Input::rates(&values), 1e-3, &mut scratch);
+        Integrator::Rk4.step(
+            &model,
+            s.as_mut_slice(),
+            &Input::rates(&values),
+            1e-3,
+            &mut scratch,
+        );
     }
     let v = s.view();
     assert!(v.is_finite());
@@ -277,7 +344,10 @@ fn yaw_equivariance() {
     let mut rng = Rng(21);
     let model = Model::new(&random_system(&mut rng, 3, true)).unwrap();
     let s0 = random_state(&mut rng, &model, 0.3);
-    let values = Input::pack(&[10.0, 12.0, 9.0], &[[0.3, -0.2, 0.1], [0.0, 0.5, -0.3], [1.0, 0.2, 0.0]]);
+    let values = Input::pack(
+        &[10.0, 12.0, 9.0],
+        &[[0.3, -0.2, 0.1], [0.0, 0.5, -0.3], [1.0, 0.2, 0.0]],
+    );
     let input = Input::rates(&values);
     let yaw = 1.234;
     let mut a = s0.clone();
@@ -305,9 +375,16 @@ fn yaw_equivariance() {
         let sr = rotate_state_about_z(&model, &s, yaw);
         derivative(&model, sr.as_slice(), &input, &mut d2, &mut scratch);
         let d1r = rotate_state_about_z(&model, &State::from_flat(&model, d1).unwrap(), yaw);
-        let err = d1r.as_slice().iter().zip(&d2).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        let err = d1r
+            .as_slice()
+            .iter()
+            .zip(&d2)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
         let scale = d2.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        assert!(err < 1e-12 * scale, "derivative deviation {err} (scale {scale})");
+        assert!(
+            err < 1e-12 * scale,
+            "derivative deviation {err} (scale {scale})"
+        );
     }
 }
 

@@ -51,24 +51,46 @@ fn bad_states_name_their_field_and_small_errors_are_normalised() {
     let st = s.to_state(&model).unwrap();
     assert!((st.view().quad_attitude(1).length() - 1.0).abs() < 1e-15);
     s.quads[1].attitude = [1.1, 0.0, 0.0, 0.0];
-    assert!(s.to_state(&model).unwrap_err().to_string().contains("quads[1].attitude"));
+    assert!(s
+        .to_state(&model)
+        .unwrap_err()
+        .to_string()
+        .contains("quads[1].attitude"));
     let mut s = good.clone();
     s.links.pop();
-    assert!(s.to_state(&model).unwrap_err().to_string().contains("links"));
+    assert!(s
+        .to_state(&model)
+        .unwrap_err()
+        .to_string()
+        .contains("links"));
     let mut s = good.clone();
     s.links[0].direction = [0.0, 0.0, -2.0];
-    assert!(s.to_state(&model).unwrap_err().to_string().contains("links[0].direction"));
+    assert!(s
+        .to_state(&model)
+        .unwrap_err()
+        .to_string()
+        .contains("links[0].direction"));
     let mut s = good.clone();
     s.links[2].angular_velocity = [0.0, 0.0, 1.0];
-    assert!(s.to_state(&model).unwrap_err().to_string().contains("links[2].angular_velocity"));
+    assert!(s
+        .to_state(&model)
+        .unwrap_err()
+        .to_string()
+        .contains("links[2].angular_velocity"));
     let mut s = good;
     s.payload.velocity[1] = f64::INFINITY;
-    assert!(s.to_state(&model).unwrap_err().to_string().contains("payload.velocity[1]"));
+    assert!(s
+        .to_state(&model)
+        .unwrap_err()
+        .to_string()
+        .contains("payload.velocity[1]"));
 }
 
 #[test]
 fn unknown_fields_are_refused() {
     let json = r#"{"mass": 1.0, "inertia": [1,1,1], "link_length": 1.0, "colour": "red"}"#;
-    let e = serde_json::from_str::<slung_dynamics::QuadSpec>(json).unwrap_err().to_string();
+    let e = serde_json::from_str::<slung_dynamics::QuadSpec>(json)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("colour"));
 }

@@ -18,7 +18,9 @@ impl SystemChoice {
     /// The system spec this choice names.
     pub fn spec(&self) -> Result<SystemSpec, TaskError> {
         match self {
-            SystemChoice::Preset(name) => presets::by_name(name).map_err(|e| TaskError::invalid("system", e.to_string())),
+            SystemChoice::Preset(name) => {
+                presets::by_name(name).map_err(|e| TaskError::invalid("system", e.to_string()))
+            }
             SystemChoice::Spec(s) => Ok((**s).clone()),
         }
     }
@@ -260,7 +262,10 @@ fn finite_nonneg(field: &str, v: f64) -> Result<(), TaskError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(TaskError::invalid(field, format!("must be finite and ≥ 0, got {v}")))
+        Err(TaskError::invalid(
+            field,
+            format!("must be finite and ≥ 0, got {v}"),
+        ))
     }
 }
 
@@ -276,8 +281,14 @@ impl StartConfig {
         finite_nonneg(&f("quad_tilt_deg"), self.quad_tilt_deg)?;
         finite_nonneg(&f("quad_yaw_deg"), self.quad_yaw_deg)?;
         finite_nonneg(&f("quad_rate"), self.quad_rate)?;
-        if self.cone_min_deg > self.cone_max_deg || self.cone_max_deg >= 90.0 || self.single_link_tilt_deg >= 90.0 {
-            return Err(TaskError::invalid(f("cone_max_deg"), "need cone_min_deg ≤ cone_max_deg < 90 and single_link_tilt_deg < 90"));
+        if self.cone_min_deg > self.cone_max_deg
+            || self.cone_max_deg >= 90.0
+            || self.single_link_tilt_deg >= 90.0
+        {
+            return Err(TaskError::invalid(
+                f("cone_max_deg"),
+                "need cone_min_deg ≤ cone_max_deg < 90 and single_link_tilt_deg < 90",
+            ));
         }
         Ok(())
     }
@@ -291,18 +302,27 @@ impl TaskConfig {
         }
         let s = &self.sim;
         if !(s.control_dt.is_finite() && s.control_dt > 0.0) {
-            return Err(TaskError::invalid("sim.control_dt", format!("must be > 0, got {}", s.control_dt)));
+            return Err(TaskError::invalid(
+                "sim.control_dt",
+                format!("must be > 0, got {}", s.control_dt),
+            ));
         }
         if s.substeps == 0 {
             return Err(TaskError::invalid("sim.substeps", "must be ≥ 1"));
         }
         if !(s.episode_seconds.is_finite() && s.episode_seconds >= s.control_dt) {
-            return Err(TaskError::invalid("sim.episode_seconds", format!("must be ≥ control_dt, got {}", s.episode_seconds)));
+            return Err(TaskError::invalid(
+                "sim.episode_seconds",
+                format!("must be ≥ control_dt, got {}", s.episode_seconds),
+            ));
         }
         for k in 0..3 {
             let (lo, hi) = (self.arena.min[k], self.arena.max[k]);
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(TaskError::invalid(format!("arena.min[{k}]"), format!("need finite min < max, got {lo} and {hi}")));
+                return Err(TaskError::invalid(
+                    format!("arena.min[{k}]"),
+                    format!("need finite min < max, got {lo} and {hi}"),
+                ));
             }
         }
         let r = &self.reward;
@@ -324,7 +344,10 @@ impl TaskConfig {
                 for k in 0..3 {
                     let g = h.goal[k];
                     if !(g.is_finite() && g > self.arena.min[k] && g < self.arena.max[k]) {
-                        return Err(TaskError::invalid(format!("task.hover.goal[{k}]"), format!("{g} is not inside the arena")));
+                        return Err(TaskError::invalid(
+                            format!("task.hover.goal[{k}]"),
+                            format!("{g} is not inside the arena"),
+                        ));
                     }
                 }
             }

@@ -16,7 +16,13 @@ use crate::terms;
 use crate::Rng;
 
 /// Names of the hover reward terms, in the order of [`reward_terms`].
-pub const TERM_NAMES: [&str; 5] = ["position", "velocity", "attitude", "body_rate", "quad_velocity"];
+pub const TERM_NAMES: [&str; 5] = [
+    "position",
+    "velocity",
+    "attitude",
+    "body_rate",
+    "quad_velocity",
+];
 
 /// Observation length for `n` quadrotors: 3 + 15 n.
 pub const fn obs_dim(n: usize) -> usize {
@@ -44,11 +50,23 @@ pub fn reward_terms(cfg: &HoverConfig, model: &Model, s: &StateRef<'_>) -> [f64;
 
 /// Weights of [`reward_terms`] from the reward config.
 pub fn weights(r: &RewardConfig) -> [f64; 5] {
-    [r.position, r.velocity, r.attitude, r.body_rate, r.quad_velocity]
+    [
+        r.position,
+        r.velocity,
+        r.attitude,
+        r.body_rate,
+        r.quad_velocity,
+    ]
 }
 
 /// Draws a start state around `centre` [m, world] from `dist` (see [`StartConfig`]).
-pub fn sample_start(dist: &StartConfig, model: &Model, centre: DVec3, rng: &mut Rng, out: &mut [f64]) {
+pub fn sample_start(
+    dist: &StartConfig,
+    model: &Model,
+    centre: DVec3,
+    rng: &mut Rng,
+    out: &mut [f64],
+) {
     let n = model.n();
     let layout: StateLayout = model.layout();
     let deg = std::f64::consts::PI / 180.0;
@@ -61,7 +79,10 @@ pub fn sample_start(dist: &StartConfig, model: &Model, centre: DVec3, rng: &mut 
     let phi0 = rng.uniform(0.0, std::f64::consts::TAU);
     for (i, qp) in model.quads.iter().enumerate() {
         let (theta, phi) = if n == 1 {
-            (rng.uniform(0.0, dist.single_link_tilt_deg * deg), rng.uniform(0.0, std::f64::consts::TAU))
+            (
+                rng.uniform(0.0, dist.single_link_tilt_deg * deg),
+                rng.uniform(0.0, std::f64::consts::TAU),
+            )
         } else {
             let jitter = dist.azimuth_jitter_deg * deg;
             (
@@ -70,7 +91,11 @@ pub fn sample_start(dist: &StartConfig, model: &Model, centre: DVec3, rng: &mut 
             )
         };
         // q points from the quad (above, outward) down to the payload.
-        let q = -DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
+        let q = -DVec3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        );
         let v_rel = rng.in_ball(dist.max_speed);
         let w = v_rel.cross(q) / qp.link_length;
         let lo = layout.link(i);
@@ -79,7 +104,8 @@ pub fn sample_start(dist: &StartConfig, model: &Model, centre: DVec3, rng: &mut 
         let yaw = rng.uniform(-dist.quad_yaw_deg * deg, dist.quad_yaw_deg * deg);
         let alpha = rng.uniform(0.0, std::f64::consts::TAU);
         let tilt = rng.uniform(0.0, dist.quad_tilt_deg * deg);
-        let att = DQuat::from_axis_angle(DVec3::new(alpha.cos(), alpha.sin(), 0.0), tilt) * DQuat::from_rotation_z(yaw);
+        let att = DQuat::from_axis_angle(DVec3::new(alpha.cos(), alpha.sin(), 0.0), tilt)
+            * DQuat::from_rotation_z(yaw);
         let qo = layout.quad(i);
         out[qo..qo + 4].copy_from_slice(&[att.w, att.x, att.y, att.z]);
         out[qo + 4..qo + 7].copy_from_slice(&rng.in_ball(dist.quad_rate).to_array());

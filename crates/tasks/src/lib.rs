@@ -31,4 +31,7 @@ pub mod terms;
 pub use config::TaskConfig;
 pub use error::TaskError;
 pub use rng::Rng;
-pub use task::{builtin_toml, EpisodeState, ResetMode, StepOutcome, Task, TaskScratch, Termination, BUILTIN_NAMES};
+pub use task::{
+    builtin_toml, EpisodeState, ResetMode, StepOutcome, Task, TaskScratch, Termination,
+    BUILTIN_NAMES,
+};

@@ -86,8 +86,11 @@ impl Task {
     pub fn new(config: TaskConfig) -> Result<Self, TaskError> {
         config.validate()?;
         let model = Model::new(&config.system.spec()?)?;
-        let toml = toml::to_string(&config).map_err(|e| TaskError::invalid("config", e.to_string()))?;
-        let max_steps = (config.sim.episode_seconds / config.sim.control_dt).round().max(1.0) as u32;
+        let toml =
+            toml::to_string(&config).map_err(|e| TaskError::invalid("config", e.to_string()))?;
+        let max_steps = (config.sim.episode_seconds / config.sim.control_dt)
+            .round()
+            .max(1.0) as u32;
         Ok(Self {
             config,
             model,
@@ -197,7 +200,9 @@ impl Task {
             ResetMode::Eval => &self.config.reset.eval,
         };
         match &self.config.task {
-            TaskKindConfig::Hover(h) => hover::sample_start(dist, &self.model, DVec3::from_array(h.goal), rng, state),
+            TaskKindConfig::Hover(h) => {
+                hover::sample_start(dist, &self.model, DVec3::from_array(h.goal), rng, state)
+            }
         }
     }
 
@@ -232,7 +237,13 @@ impl Task {
 
     /// Advances one env by one control step under `action` (length 4 n): maps it, integrates
     /// `substeps` dynamics steps (stopping at a crash), scores the result.
-    pub fn step(&self, state: &mut [f64], ep: &mut EpisodeState, action: &[f32], scratch: &mut TaskScratch) -> StepOutcome {
+    pub fn step(
+        &self,
+        state: &mut [f64],
+        ep: &mut EpisodeState,
+        action: &[f32],
+        scratch: &mut TaskScratch,
+    ) -> StepOutcome {
         ep.steps += 1;
         let truncated = ep.steps >= self.max_steps;
         if action.iter().any(|a| !a.is_finite()) {
@@ -248,7 +259,13 @@ impl Task {
         let layout = self.model.layout();
         let mut termination = None;
         for _ in 0..sim.substeps {
-            sim.integrator.step(&self.model, state, &Input::rates(&scratch.input), h, &mut scratch.dynamics);
+            sim.integrator.step(
+                &self.model,
+                state,
+                &Input::rates(&scratch.input),
+                h,
+                &mut scratch.dynamics,
+            );
             let s = StateRef::new(state, layout);
             if terms::diverged(&self.model, &s) {
                 termination = Some(Termination::Diverged);
@@ -262,7 +279,9 @@ impl Task {
         let s = StateRef::new(state, layout);
         let reward = match termination {
             Some(Termination::Diverged) => 0.0,
-            Some(Termination::Crash(c)) => -(self.config.reward.crash_per_mps * c.impact_speed + self.config.reward.crash_base),
+            Some(Termination::Crash(c)) => {
+                -(self.config.reward.crash_per_mps * c.impact_speed + self.config.reward.crash_base)
+            }
             _ => match &self.config.task {
                 TaskKindConfig::Hover(hc) => {
                     let t = hover::reward_terms(hc, &self.model, &s);

@@ -64,17 +64,26 @@ pub fn quad_euler(s: &StateRef<'_>, i: usize) -> DVec3 {
 
 /// Mean over quads of `exp(−‖euler_i‖)`.
 pub fn quad_attitude_reward(model: &Model, s: &StateRef<'_>) -> f64 {
-    (0..model.n()).map(|i| exp_norm(quad_euler(s, i))).sum::<f64>() / model.n() as f64
+    (0..model.n())
+        .map(|i| exp_norm(quad_euler(s, i)))
+        .sum::<f64>()
+        / model.n() as f64
 }
 
 /// Mean over quads of `exp(−‖Ω_i‖)`.
 pub fn quad_rate_reward(model: &Model, s: &StateRef<'_>) -> f64 {
-    (0..model.n()).map(|i| exp_norm(s.quad_angular_velocity(i))).sum::<f64>() / model.n() as f64
+    (0..model.n())
+        .map(|i| exp_norm(s.quad_angular_velocity(i)))
+        .sum::<f64>()
+        / model.n() as f64
 }
 
 /// Mean over quads of `exp(−‖v_i‖)`.
 pub fn quad_velocity_reward(model: &Model, s: &StateRef<'_>) -> f64 {
-    (0..model.n()).map(|i| exp_norm(s.quad_velocity(model, i))).sum::<f64>() / model.n() as f64
+    (0..model.n())
+        .map(|i| exp_norm(s.quad_velocity(model, i)))
+        .sum::<f64>()
+        / model.n() as f64
 }
 
 /// What the payload hit.
@@ -135,10 +144,13 @@ pub fn diverged(model: &Model, s: &StateRef<'_>) -> bool {
     if !s.is_finite() {
         return true;
     }
-    if s.payload_velocity().length() > DIVERGENCE_LIMIT || s.payload_angular_velocity().length() > DIVERGENCE_LIMIT {
+    if s.payload_velocity().length() > DIVERGENCE_LIMIT
+        || s.payload_angular_velocity().length() > DIVERGENCE_LIMIT
+    {
         return true;
     }
     (0..model.n()).any(|i| {
-        s.quad_angular_velocity(i).length() > DIVERGENCE_LIMIT || s.link_angular_velocity(i).length() > DIVERGENCE_LIMIT
+        s.quad_angular_velocity(i).length() > DIVERGENCE_LIMIT
+            || s.link_angular_velocity(i).length() > DIVERGENCE_LIMIT
     })
 }

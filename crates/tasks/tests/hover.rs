@@ -6,7 +6,12 @@ use slung_tasks::{EpisodeState, ResetMode, Rng, Task, Termination};
 
 fn sample(task: &Task, mode: ResetMode, seed: u64) -> Vec<f64> {
     let mut s = vec![0.0; task.state_dim()];
-    task.reset(mode, &mut Rng::new(seed, 0), &mut s, &mut EpisodeState::default());
+    task.reset(
+        mode,
+        &mut Rng::new(seed, 0),
+        &mut s,
+        &mut EpisodeState::default(),
+    );
     s
 }
 
@@ -31,7 +36,10 @@ fn observation_layout_is_the_seeds() {
             let r: DMat3 = v.quad_rotation(i);
             for row in 0..3 {
                 for col in 0..3 {
-                    assert!(close(o[3 + 3 * row + col], r.col(col)[row]), "R[{row}][{col}]");
+                    assert!(
+                        close(o[3 + 3 * row + col], r.col(col)[row]),
+                        "R[{row}][{col}]"
+                    );
                 }
             }
             let qv = v.quad_velocity(task.model(), i);
@@ -90,12 +98,19 @@ fn reward_is_largest_at_rest_on_the_goal_and_crashes_are_penalized_by_impact_spe
     s[5] = -3.0;
     let mut ep = EpisodeState::default();
     let thrust = -1.0; // zero thrust
-    let out = task.step(&mut s, &mut ep, &[0.0, 0.0, 0.0, thrust].repeat(3), &mut task.scratch());
+    let out = task.step(
+        &mut s,
+        &mut ep,
+        &[0.0, 0.0, 0.0, thrust].repeat(3),
+        &mut task.scratch(),
+    );
     match out.termination {
         Some(Termination::Crash(c)) => {
             assert_eq!(c.kind.name(), "ground");
             assert!((c.impact_speed - 3.0).abs() < 0.1, "{}", c.impact_speed);
-            assert!((out.reward + task.config().reward.crash_per_mps * c.impact_speed).abs() < 1e-9);
+            assert!(
+                (out.reward + task.config().reward.crash_per_mps * c.impact_speed).abs() < 1e-9
+            );
         }
         other => panic!("expected a ground crash, got {other:?}"),
     }
@@ -107,11 +122,20 @@ fn non_finite_actions_terminate_and_time_limit_truncates() {
     let task = Task::builtin("hover1").unwrap();
     let mut s = sample(&task, ResetMode::Eval, 1);
     let mut ep = EpisodeState::default();
-    let out = task.step(&mut s, &mut ep, &[0.0, f32::NAN, 0.0, 0.0], &mut task.scratch());
+    let out = task.step(
+        &mut s,
+        &mut ep,
+        &[0.0, f32::NAN, 0.0, 0.0],
+        &mut task.scratch(),
+    );
     assert_eq!(out.termination, Some(Termination::InvalidAction));
-    let mut s = State::hover(task.model(), [0.0, 0.0, 5.0]).as_slice().to_vec();
+    let mut s = State::hover(task.model(), [0.0, 0.0, 5.0])
+        .as_slice()
+        .to_vec();
     let mut ep = EpisodeState::default();
-    let hover = (task.model().static_hover_thrusts()[0] / task.model().max_collective_thrust() * 2.0 - 1.0) as f32;
+    let hover = (task.model().static_hover_thrusts()[0] / task.model().max_collective_thrust()
+        * 2.0
+        - 1.0) as f32;
     let mut scratch = task.scratch();
     for k in 1..=task.max_episode_steps() {
         let out = task.step(&mut s, &mut ep, &[0.0, 0.0, 0.0, hover], &mut scratch);
@@ -133,7 +157,8 @@ fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
         let n = model.n();
         let sim = task.config().sim;
         let s0 = sample(&task, ResetMode::Eval, 11);
-        let hover = (model.static_hover_thrusts()[0] / model.max_collective_thrust() * 2.0 - 1.0) as f32;
+        let hover =
+            (model.static_hover_thrusts()[0] / model.max_collective_thrust() * 2.0 - 1.0) as f32;
         let steps = (5.0 / sim.control_dt).round() as usize;
         let run = |substeps: u32| {
             let mut s = s0.clone();
@@ -164,10 +189,20 @@ fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
         };
         let coarse = run(sim.substeps);
         let fine = run(10 * sim.substeps);
-        let dev = coarse.iter().zip(&fine).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
+        let dev = coarse
+            .iter()
+            .zip(&fine)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f64::max);
         let travel = (coarse[steps - 1] - coarse[0]).length();
-        assert!(dev < 0.01, "{name}: max deviation {dev} m (travelled {travel} m)");
-        assert!(travel > 0.1, "{name}: the input sequence must actually move the payload");
+        assert!(
+            dev < 0.01,
+            "{name}: max deviation {dev} m (travelled {travel} m)"
+        );
+        assert!(
+            travel > 0.1,
+            "{name}: the input sequence must actually move the payload"
+        );
     }
 }
 
@@ -176,13 +211,21 @@ fn bad_configs_are_refused_naming_the_field() {
     let base = slung_tasks::builtin_toml("hover1").unwrap();
     let e = Task::from_toml_str(&base.replace("substeps = 2", "substeps = 0"), "t").unwrap_err();
     assert!(e.to_string().contains("sim.substeps"), "{e}");
-    let e = Task::from_toml_str(&base.replace("goal = [0.0, 0.0, 5.0]", "goal = [0.0, 0.0, 50.0]"), "t").unwrap_err();
+    let e = Task::from_toml_str(
+        &base.replace("goal = [0.0, 0.0, 5.0]", "goal = [0.0, 0.0, 50.0]"),
+        "t",
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("task.hover.goal[2]"), "{e}");
     let e = Task::from_toml_str(&format!("{base}\n[reward]\nposition = -1.0\n"), "t").unwrap_err();
     assert!(e.to_string().contains("reward.position"), "{e}");
     let e = Task::from_toml_str(&format!("{base}\n[reward]\npositon = 1.0\n"), "t").unwrap_err();
     assert!(e.to_string().contains("positon"), "{e}");
-    let e = Task::from_toml_str(&base.replace("system = \"hover1\"", "system = \"hover7\""), "t").unwrap_err();
+    let e = Task::from_toml_str(
+        &base.replace("system = \"hover1\"", "system = \"hover7\""),
+        "t",
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("hover7"), "{e}");
     assert!(Task::builtin("nope").is_err());
     // The exported TOML round-trips.

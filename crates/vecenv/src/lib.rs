@@ -152,7 +152,10 @@ pub struct VecEnv {
 
 impl std::fmt::Debug for VecEnv {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("VecEnv").field("task", &self.task.name()).field("cfg", &self.cfg).finish()
+        f.debug_struct("VecEnv")
+            .field("task", &self.task.name())
+            .field("cfg", &self.cfg)
+            .finish()
     }
 }
 
@@ -237,7 +240,8 @@ impl VecEnv {
             .zip(self.active.chunks_mut(c))
             .zip(self.finished.chunks_mut(c))
             .zip(self.scratch.iter_mut());
-        for (k, ((((((((((st, ep), rng), ob), rw), te), tr), el), ac), fi), sc)) in iter.enumerate() {
+        for (k, ((((((((((st, ep), rng), ob), rw), te), tr), el), ac), fi), sc)) in iter.enumerate()
+        {
             out.push(ChunkMut {
                 first: k * c,
                 states: st,
@@ -417,7 +421,12 @@ impl VecEnv {
             });
         }
         let max = self.task.max_episode_steps().saturating_sub(1);
-        for ((ep, l), out) in self.episodes.iter_mut().zip(lengths).zip(&mut self.episode_len) {
+        for ((ep, l), out) in self
+            .episodes
+            .iter_mut()
+            .zip(lengths)
+            .zip(&mut self.episode_len)
+        {
             ep.steps = (*l).min(max);
             *out = ep.steps;
         }
@@ -456,7 +465,10 @@ impl VecEnv {
         let mut out = vec![("episode/count".to_string(), l.episodes as f64)];
         if l.episodes > 0 {
             out.push(("episode/return".into(), l.ret / ne));
-            out.push(("episode/length_s".into(), l.steps / ne * self.task.control_dt()));
+            out.push((
+                "episode/length_s".into(),
+                l.steps / ne * self.task.control_dt(),
+            ));
             for (k, name) in self.task.term_names().iter().enumerate() {
                 out.push((format!("reward/{name}"), l.terms[k] / ne));
             }

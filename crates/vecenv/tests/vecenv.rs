@@ -41,7 +41,10 @@ fn results_are_bit_identical_across_thread_counts() {
     }
     assert_eq!(a.states(), b.states());
     assert_eq!(a.take_log(), b.take_log());
-    assert!(resets > 10, "random actions should crash some envs ({resets})");
+    assert!(
+        resets > 10,
+        "random actions should crash some envs ({resets})"
+    );
 }
 
 #[test]
@@ -60,7 +63,10 @@ fn auto_reset_at_time_limit() {
     let mut e = env("hover1", 3, 0, 1);
     let max = e.task().max_episode_steps();
     e.set_episode_lengths(&[max - 2, 0, 5]).unwrap();
-    let hover = (e.task().model().static_hover_thrusts()[0] / e.task().model().max_collective_thrust() * 2.0 - 1.0) as f32;
+    let hover = (e.task().model().static_hover_thrusts()[0]
+        / e.task().model().max_collective_thrust()
+        * 2.0
+        - 1.0) as f32;
     let act: Vec<f32> = [0.0, 0.0, 0.0, hover].repeat(3);
     e.step(&act).unwrap();
     assert_eq!(e.truncated(), &[0, 0, 0]);
@@ -91,7 +97,13 @@ fn invalid_actions_terminate_only_their_env() {
     assert_eq!(e.terminated(), &[0, 1, 0, 1]);
     assert!(e.observations().iter().all(|v| v.is_finite()));
     let log = e.take_log();
-    assert_eq!(log.iter().find(|(n, _)| n == "env/invalid_actions").unwrap().1, 2.0);
+    assert_eq!(
+        log.iter()
+            .find(|(n, _)| n == "env/invalid_actions")
+            .unwrap()
+            .1,
+        2.0
+    );
     let err = e.step(&act[1..]).unwrap_err().to_string();
     assert!(err.contains("expected 48"), "{err}");
 }

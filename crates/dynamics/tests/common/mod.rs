@@ -7,6 +7,7 @@ use slung_dynamics::{presets, Inertia, Model, State, StateSpec, SystemSpec};
 /// SplitMix64: deterministic, dependency-free.
 pub struct Rng(pub u64);
 impl Rng {
+    /// Next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
@@ -18,9 +19,15 @@ impl Rng {
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
     }
+    /// Vector with entries uniform in [-a, a).
     pub fn vec3(&mut self, a: f64) -> DVec3 {
-        DVec3::new(self.uniform(-a, a), self.uniform(-a, a), self.uniform(-a, a))
+        DVec3::new(
+            self.uniform(-a, a),
+            self.uniform(-a, a),
+            self.uniform(-a, a),
+        )
     }
+    /// Uniform unit vector.
     pub fn unit(&mut self) -> DVec3 {
         loop {
             let v = self.vec3(1.0);
@@ -29,6 +36,7 @@ impl Rng {
             }
         }
     }
+    /// Random rotation.
     pub fn quat(&mut self) -> DQuat {
         let v = self.unit();
         DQuat::from_axis_angle(v, self.uniform(0.0, std::f64::consts::TAU))
@@ -53,7 +61,11 @@ pub fn random_system(rng: &mut Rng, n: usize, attachments: bool) -> SystemSpec {
 
 /// Random symmetric positive definite inertia: R diag(d) Rᵀ.
 pub fn random_inertia(rng: &mut Rng) -> Inertia {
-    let d = DVec3::new(rng.uniform(0.002, 0.01), rng.uniform(0.002, 0.01), rng.uniform(0.002, 0.01));
+    let d = DVec3::new(
+        rng.uniform(0.002, 0.01),
+        rng.uniform(0.002, 0.01),
+        rng.uniform(0.002, 0.01),
+    );
     let r = glam::DMat3::from_quat(rng.quat());
     let m = r * glam::DMat3::from_diagonal(d) * r.transpose();
     let c = m.to_cols_array_2d();

@@ -1,0 +1,473 @@
+//! Python bindings of slung's vectorized environment: the `slung` extension module.
+//!
+//! ```python
+//! import numpy as np, slung
+//! env = slung.VecEnv("hover1", num_envs=100, seed=0)
+//! obs = env.observations()          # (N, obs_dim) float32, a view of the Rust buffer
+//! env.step(np.zeros((env.num_envs, env.num_actions), np.float32))
+//! # `obs` now holds the new observations: it was not re-fetched.
+//! ```
+//!
+//! Buffers. `observations()`, `rewards()`, `terminated()`, `truncated()` and
+//! `episode_lengths()` return read-only numpy arrays that are **views** of the Rust buffers
+//! (no copy; the array's `base` is the `VecEnv` object, which therefore stays alive as long as
+//! any view does). The Rust buffers never reallocate, so a view stays valid for the life of the
+//! env, but its contents are **overwritten by the next `step()` / `reset()`**, like Isaac Gym's
+//! buffers: copy what must outlive a step.
+//!
+//! Errors. Wrong actions raise `TypeError` (not a float32 numpy array) or `ValueError` (wrong
+//! shape); environment errors raise `ValueError`; an unknown task file raises
+//! `FileNotFoundError`. Rust panics never abort the interpreter: they are caught and raised as
+//! `RuntimeError`, after which the env refuses further use (its state may be inconsistent).
+//!
+//! Threads. `reset()` and `step()` release the GIL while Rust works. A `VecEnv` object is used
+//! by one Python thread at a time; a concurrent call raises `RuntimeError` ("already borrowed").
+
+use std::any::Any;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+use numpy::ndarray::{ArrayView1, ArrayView2};
+use numpy::{
+    Element, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+use slung_tasks::{builtin_toml, ResetMode, Task};
+use slung_vecenv::{VecEnv as RustVecEnv, VecEnvConfig};
+
+/// Message of a caught panic payload.
+fn panic_message(payload: &(dyn Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic payload".to_owned()
+    }
+}
+
+/// Runs `f`, turning a panic into `Err(message)`.
+fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    catch_unwind(AssertUnwindSafe(f)).map_err(|p| panic_message(p.as_ref()))
+}
+
+/// Loads a task: a builtin name (`hover1`, ...) or the path of a `.toml` task file.
+fn load_task(spec: &str) -> PyResult<Task> {
+    let path = Path::new(spec);
+    let looks_like_file = spec.ends_with(".toml") || spec.contains(std::path::MAIN_SEPARATOR);
+    if builtin_toml(spec).is_some() {
+        Task::builtin(spec).map_err(|e| PyValueError::new_err(e.to_string()))
+    } else if path.is_file() {
+        Task::from_toml_file(path)
+            .map_err(|e| PyValueError::new_err(format!("task file `{spec}`: {e}")))
+    } else if looks_like_file {
+        Err(PyFileNotFoundError::new_err(format!(
+            "task file `{spec}` not found"
+        )))
+    } else {
+        Task::builtin(spec).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+}
+
+/// Python-facing name of a Python object's type.
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".to_owned())
+}
+
+/// A shape as Python writes it: `(3,)`, `(2, 4)`.
+fn shape_str(shape: &[usize]) -> String {
+    match shape {
+        [one] => format!("({one},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// Makes a freshly created view read-only (Python code must not write into Rust's buffers).
+fn make_readonly(array: &Bound<'_, PyAny>) -> PyResult<()> {
+    let kwargs = PyDict::new(array.py());
+    kwargs.set_item("write", false)?;
+    array.call_method("setflags", (), Some(&kwargs))?;
+    Ok(())
+}
+
+/// A 1-D read-only numpy view of `data`, owned by `owner`.
+///
+/// # Safety
+/// `data` must live inside `owner` and must not be reallocated while `owner` lives.
+unsafe fn view1<'py, T: Element>(
+    data: &[T],
+    owner: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<T>>> {
+    let view = ArrayView1::from(data);
+    // SAFETY: forwarded to the caller.
+    let array = unsafe { PyArray1::borrow_from_array(&view, owner.clone()) };
+    make_readonly(array.as_any())?;
+    Ok(array)
+}
+
+/// The Rust vectorized environment: `num_envs` copies of one task, stepped in parallel.
+///
+/// `VecEnv(task, num_envs=100, seed=0, threads=0, mode="train", auto_reset=True)`: `task` is
+/// a builtin name (`"hover1"`, `"hover3"`) or the path of a task `.toml` file; `threads=0`
+/// uses all cores (results do not depend on it); `mode` is `"train"` or `"eval"` (the task's
+/// two start distributions); with `auto_reset=False` finished envs freeze until `reset()`.
+///
+/// The arrays returned by `observations()`, `rewards()`, `terminated()`, `truncated()` and
+/// `episode_lengths()` are read-only views of the Rust buffers: no copy is made, and their
+/// contents are overwritten by the next `step()` or `reset()`.
+#[pyclass(name = "VecEnv", module = "slung")]
+pub struct PyVecEnv {
+    env: RustVecEnv,
+    /// Staging copy of the last actions (the GIL is released while Rust reads them).
+    actions: Vec<f32>,
+    num_envs: usize,
+    num_obs: usize,
+    num_actions: usize,
+    max_episode_length: usize,
+    control_dt: f64,
+    task_name: String,
+    task_spec: String,
+    mode: &'static str,
+    auto_reset: bool,
+    /// Set when a Rust panic was caught: the env refuses further use.
+    poisoned: Option<String>,
+}
+
+impl PyVecEnv {
+    fn check_usable(&self) -> PyResult<()> {
+        match &self.poisoned {
+            Some(msg) => Err(PyRuntimeError::new_err(format!(
+                "this VecEnv is unusable after an internal error: {msg}"
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// Records a caught panic and returns the Python error to raise.
+    fn poison(&mut self, what: &str, msg: String) -> PyErr {
+        let full = format!("internal error (Rust panic) in {what}: {msg}");
+        self.poisoned = Some(full.clone());
+        PyRuntimeError::new_err(full)
+    }
+
+    /// Copies `actions` (a float32 ndarray of shape (N, A)) into the staging buffer.
+    fn stage_actions(&mut self, actions: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (n, a) = (self.num_envs, self.num_actions);
+        let Ok(untyped) = actions.cast::<PyUntypedArray>() else {
+            return Err(PyTypeError::new_err(format!(
+                "actions must be a numpy.ndarray of dtype float32 and shape ({n}, {a}), got {}",
+                type_name(actions)
+            )));
+        };
+        let dtype = untyped.dtype();
+        if !dtype.is_equiv_to(&numpy::dtype::<f32>(actions.py())) {
+            return Err(PyTypeError::new_err(format!(
+                "actions must have dtype float32, got {dtype} (use actions.astype(np.float32))"
+            )));
+        }
+        if untyped.shape() != [n, a] {
+            return Err(PyValueError::new_err(format!(
+                "actions must have shape ({n}, {a}) = (num_envs, num_actions), got {}",
+                shape_str(untyped.shape())
+            )));
+        }
+        let typed = actions.cast::<PyArray2<f32>>()?;
+        let readonly = typed
+            .try_readonly()
+            .map_err(|e| PyValueError::new_err(format!("actions cannot be read: {e}")))?;
+        self.actions.clear();
+        // `as_slice` also accepts Fortran order (column-major memory): only take the fast path
+        // for C order, and copy anything else element by element in row-major order.
+        match readonly.as_slice() {
+            Ok(slice) if untyped.is_c_contiguous() => self.actions.extend_from_slice(slice),
+            _ => self.actions.extend(readonly.as_array().iter().copied()),
+        }
+        Ok(())
+    }
+}
+
+#[pymethods]
+impl PyVecEnv {
+    #[new]
+    #[pyo3(signature = (task, num_envs = 100, seed = 0, threads = 0, mode = "train", auto_reset = true))]
+    fn new(
+        py: Python<'_>,
+        task: &str,
+        num_envs: usize,
+        seed: u64,
+        threads: usize,
+        mode: &str,
+        auto_reset: bool,
+    ) -> PyResult<Self> {
+        let (reset_mode, mode) = match mode {
+            "train" => (ResetMode::Train, "train"),
+            "eval" => (ResetMode::Eval, "eval"),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "mode must be \"train\" or \"eval\", got {other:?}"
+                )))
+            }
+        };
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs must be at least 1"));
+        }
+        let task = load_task(task)?;
+        let num_obs = task.obs_dim();
+        let num_actions = task.act_dim();
+        let max_episode_length = task.max_episode_steps() as usize;
+        let control_dt = task.control_dt();
+        let task_name = task.name().to_owned();
+        let task_spec = task.to_toml().to_owned();
+        let cfg = VecEnvConfig {
+            num_envs,
+            seed,
+            threads,
+            mode: reset_mode,
+            auto_reset,
+        };
+        let built = py
+            .detach(|| guarded(|| RustVecEnv::new(task, cfg)))
+            .map_err(|msg| {
+                PyRuntimeError::new_err(format!(
+                    "internal error (Rust panic) creating the env: {msg}"
+                ))
+            })?;
+        let env = built.map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(Self {
+            env,
+            actions: Vec::with_capacity(num_envs * num_actions),
+            num_envs,
+            num_obs,
+            num_actions,
+            max_episode_length,
+            control_dt,
+            task_name,
+            task_spec,
+            mode,
+            auto_reset,
+            poisoned: None,
+        })
+    }
+
+    /// Number of parallel environments N.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.num_envs
+    }
+
+    /// Observation size per env.
+    #[getter]
+    fn num_obs(&self) -> usize {
+        self.num_obs
+    }
+
+    /// Action size per env (4 per quadrotor).
+    #[getter]
+    fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
+    /// Episode length limit in control steps (truncation).
+    #[getter]
+    fn max_episode_length(&self) -> usize {
+        self.max_episode_length
+    }
+
+    /// Control period [s] (one `step()`).
+    #[getter]
+    fn control_dt(&self) -> f64 {
+        self.control_dt
+    }
+
+    /// The task's name.
+    #[getter]
+    fn task_name(&self) -> &str {
+        &self.task_name
+    }
+
+    /// The full task as TOML text (what `VecEnv(path_to_that_text)` would rebuild).
+    #[getter]
+    fn task_spec(&self) -> &str {
+        &self.task_spec
+    }
+
+    /// `"train"` or `"eval"`.
+    #[getter]
+    fn mode(&self) -> &str {
+        self.mode
+    }
+
+    /// Whether finished envs are reset inside `step()` (default). Without auto-reset a
+    /// finished env is frozen (reward 0, flags kept) until `reset()`.
+    #[getter]
+    fn auto_reset(&self) -> bool {
+        self.auto_reset
+    }
+
+    /// Resets all envs (fresh random draws) and returns the observation view.
+    fn reset<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        {
+            let mut this = slf.borrow_mut();
+            this.check_usable()?;
+            let env = &mut this.env;
+            if let Err(msg) = slf.py().detach(|| guarded(|| env.reset())) {
+                return Err(this.poison("reset()", msg));
+            }
+        }
+        Self::observations(slf)
+    }
+
+    /// Steps all envs with `actions`, a float32 array of shape (num_envs, num_actions).
+    ///
+    /// Values are clipped to [-1, 1]; a row holding NaN or inf terminates only that env.
+    /// Finished envs (terminated or truncated) are reset inside: the observations of those
+    /// rows are already the first of the next episode.
+    fn step(slf: Bound<'_, Self>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut this = slf.borrow_mut();
+        this.check_usable()?;
+        this.stage_actions(actions)?;
+        let this_ref = &mut *this;
+        let (env, staged) = (&mut this_ref.env, &this_ref.actions);
+        match slf.py().detach(|| guarded(|| env.step(staged))) {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => Err(PyValueError::new_err(e.to_string())),
+            Err(msg) => Err(this.poison("step()", msg)),
+        }
+    }
+
+    /// Observations, shape (num_envs, num_obs), float32: a read-only view of the Rust buffer.
+    fn observations<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let this = slf.borrow();
+        this.check_usable()?;
+        let data = this.env.observations();
+        let view = ArrayView2::from_shape((this.num_envs, this.num_obs), data).map_err(|e| {
+            PyRuntimeError::new_err(format!("observation buffer has an unexpected size: {e}"))
+        })?;
+        // SAFETY: the buffer lives inside the VecEnv (the view's base object) and never
+        // reallocates.
+        let array = unsafe { PyArray2::borrow_from_array(&view, slf.clone().into_any()) };
+        make_readonly(array.as_any())?;
+        Ok(array)
+    }
+
+    /// Rewards of the last step, shape (num_envs,), float32: a read-only view.
+    fn rewards<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let this = slf.borrow();
+        this.check_usable()?;
+        // SAFETY: as in `observations`.
+        unsafe { view1(this.env.rewards(), slf.as_any()) }
+    }
+
+    /// 1 where the last step ended the episode by a terminal state (crash, invalid action),
+    /// shape (num_envs,), uint8: a read-only view.
+    fn terminated<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyArray1<u8>>> {
+        let this = slf.borrow();
+        this.check_usable()?;
+        // SAFETY: as in `observations`.
+        unsafe { view1(this.env.terminated(), slf.as_any()) }
+    }
+
+    /// 1 where the last step ended the episode by the time limit, shape (num_envs,), uint8:
+    /// a read-only view.
+    fn truncated<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyArray1<u8>>> {
+        let this = slf.borrow();
+        this.check_usable()?;
+        // SAFETY: as in `observations`.
+        unsafe { view1(this.env.truncated(), slf.as_any()) }
+    }
+
+    /// Steps taken in the current episode of each env, shape (num_envs,), uint32: a read-only
+    /// view.
+    fn episode_lengths<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyArray1<u32>>> {
+        let this = slf.borrow();
+        this.check_usable()?;
+        // SAFETY: as in `observations`.
+        unsafe { view1(this.env.episode_lengths(), slf.as_any()) }
+    }
+
+    /// Sets the step counters of the current episodes (e.g. randomized starts so that
+    /// truncations spread out): a 1-D integer array of length num_envs of values ≥ 0; values
+    /// beyond `max_episode_length - 1` are clamped to it.
+    fn set_episode_lengths(&mut self, lengths: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.check_usable()?;
+        let n = self.num_envs;
+        let Ok(untyped) = lengths.cast::<PyUntypedArray>() else {
+            return Err(PyTypeError::new_err(format!(
+                "episode lengths must be a 1-D integer numpy.ndarray of length {n}, got {}",
+                type_name(lengths)
+            )));
+        };
+        let kind = untyped.dtype().kind();
+        if kind != b'i' && kind != b'u' {
+            return Err(PyTypeError::new_err(format!(
+                "episode lengths must have an integer dtype, got {}",
+                untyped.dtype()
+            )));
+        }
+        if untyped.shape() != [n] {
+            return Err(PyValueError::new_err(format!(
+                "episode lengths must have shape ({n},), got {}",
+                shape_str(untyped.shape())
+            )));
+        }
+        let as_i64 = lengths.call_method1("astype", ("int64",))?;
+        let as_i64 = as_i64.cast::<PyArray1<i64>>()?;
+        let readonly = as_i64.try_readonly()?;
+        let mut values = Vec::with_capacity(n);
+        for (i, &v) in readonly.as_array().iter().enumerate() {
+            let v = u32::try_from(v).map_err(|_| {
+                PyValueError::new_err(format!("episode length of env {i} is out of range: {v}"))
+            })?;
+            values.push(v);
+        }
+        match guarded(|| self.env.set_episode_lengths(&values)) {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => Err(PyValueError::new_err(e.to_string())),
+            Err(msg) => Err(self.poison("set_episode_lengths()", msg)),
+        }
+    }
+
+    /// Episode statistics gathered since the last call (e.g. `episode/return`,
+    /// `episode/crashes`, `env/invalid_actions`), as a dict of floats; then clears them.
+    fn take_log<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.check_usable()?;
+        let log = match guarded(|| self.env.take_log()) {
+            Ok(log) => log,
+            Err(msg) => return Err(self.poison("take_log()", msg)),
+        };
+        let dict = PyDict::new(py);
+        for (key, value) in log {
+            dict.set_item(PyString::new(py, &key), value)?;
+        }
+        Ok(dict)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "slung.VecEnv(task={:?}, num_envs={}, num_obs={}, num_actions={}, mode={:?})",
+            self.task_name, self.num_envs, self.num_obs, self.num_actions, self.mode
+        )
+    }
+}
+
+/// slung: n quadrotors carrying a payload on rigid links, as a vectorized RL environment.
+#[pymodule]
+fn slung(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<PyVecEnv>()?;
+    Ok(())
+}

@@ -1,0 +1,158 @@
+"""(d) Train a few iterations, export to ONNX, compare torch with the exported graph and with
+the Rust runtime; resume from a checkpoint; export a checkpoint alone."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import SLUNG_MISSING, rust_actions
+
+pytest.importorskip("slung", reason=SLUNG_MISSING)
+torch = pytest.importorskip("torch")
+onnx = pytest.importorskip("onnx")
+from onnx.reference import ReferenceEvaluator  # noqa: E402
+from tensordict import TensorDict  # noqa: E402
+
+from slung_train import export as slung_export  # noqa: E402
+from slung_train import train as slung_train  # noqa: E402
+from slung_train.env import SlungVecEnv  # noqa: E402
+
+TOL = 1e-5
+ARGS = ["--task", "hover1", "--envs", "8", "--steps-per-env", "16", "--seed", "0", "--threads", "1", "--save-interval", "1"]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory) -> dict:
+    out = tmp_path_factory.mktemp("run")
+    onnx_path = out / "exported" / "hover1.onnx"
+    summary = slung_train.main([*ARGS, "--iterations", "2", "--out", str(out), "--export", str(onnx_path)])
+    return {"out": out, "onnx": onnx_path, "summary": summary}
+
+
+def observations(num: int = 64) -> np.ndarray:
+    """Real observations from a few steps of random play, plus some far out of distribution."""
+    env = SlungVecEnv("hover1", num_envs=num // 2, seed=5, threads=1)
+    rows = [env.get_observations()["policy"].numpy()]
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        obs, _, _, _ = env.step(torch.rand(env.num_envs, env.num_actions, generator=gen) * 2 - 1)
+    rows.append(obs["policy"].numpy())
+    obs = np.concatenate(rows)[:num]
+    obs[-4:] *= 10.0
+    return np.ascontiguousarray(obs, dtype=np.float32)
+
+
+def torch_actions(checkpoint: Path, obs: np.ndarray) -> np.ndarray:
+    """The actor's deterministic output (mean, normalizer included) the way rsl-rl computes it."""
+    actor, _ = slung_export.load_checkpoint(checkpoint)
+    with torch.no_grad():
+        td = TensorDict({"policy": torch.from_numpy(obs)}, batch_size=[obs.shape[0]])
+        return actor(td).numpy()
+
+
+def test_training_outputs(run):
+    out, summary = run["out"], run["summary"]
+    assert summary["iterations"] == 2 and summary["total_iterations"] == 2
+    on_disk = json.loads((out / "train_summary.json").read_text())
+    assert on_disk["iterations"] == 2
+    for key in ("wall_time_s", "iteration_time_s", "env_step_time_s", "env_step_share", "collect_time_s", "learn_time_s"):
+        assert on_disk[key] > 0, key
+    assert 0 < on_disk["env_step_share"] < 1
+    assert (out / "model_0.pt").is_file() and (out / "model_1.pt").is_file()
+    assert not list(out.glob("*.tmp")) and not list(out.glob(".*.tmp"))
+    mode = slung_export.default_file_mode()
+    for f in ("model_1.pt", "train_summary.json", "task.toml"):
+        assert (out / f).stat().st_mode & 0o777 == mode, f"{f}: not the default file mode"
+    assert list(out.glob("events.out.tfevents.*")), "no TensorBoard log"
+    assert (out / "task.toml").read_text() == SlungVecEnv("hover1", num_envs=1).task_spec
+    json.loads((out / "train_cfg.json").read_text())
+
+
+def test_checkpoint_carries_slung_infos(run):
+    saved = torch.load(run["out"] / "model_1.pt", weights_only=False)
+    infos = saved["infos"]["slung"]
+    assert saved["iter"] == 1 and infos["iterations"] == 2
+    assert (infos["obs_dim"], infos["act_dim"]) == (18, 4)
+    # The normalizer was trained (so the comparison below exercises it).
+    assert int(saved["actor_state_dict"]["obs_normalizer.count"]) > 0
+
+
+def test_onnx_file(run):
+    path = run["onnx"]
+    assert path.is_file()
+    assert not path.with_name(path.name + ".data").exists()
+    assert [p.name for p in path.parent.iterdir()] == [path.name]  # one file, no leftovers
+    model = onnx.load(str(path))
+    onnx.checker.check_model(model, full_check=True)
+    assert all(t.data_location != onnx.TensorProto.EXTERNAL for t in model.graph.initializer)
+    (inp,), (out,) = model.graph.input, model.graph.output
+    assert (inp.name, out.name) == ("obs", "actions")
+    for value, width in ((inp, 18), (out, 4)):
+        tt = value.type.tensor_type
+        assert tt.elem_type == onnx.TensorProto.FLOAT
+        batch, feat = tt.shape.dim
+        assert batch.dim_param and not batch.HasField("dim_value"), "batch must be symbolic"
+        assert feat.dim_value == width
+    meta = {p.key: p.value for p in model.metadata_props}
+    assert meta["slung.task"] == SlungVecEnv("hover1", num_envs=1).task_spec
+    assert meta["slung.task_name"] == "hover1"
+    assert (meta["slung.obs_dim"], meta["slung.act_dim"], meta["slung.iterations"]) == ("18", "4", "2")
+    assert "slung_train.train" in meta["slung.train_command"] and "--iterations 2" in meta["slung.train_command"]
+
+
+def test_torch_matches_onnx_reference(run):
+    obs = observations()
+    want = torch_actions(run["out"] / "model_1.pt", obs)
+    got = ReferenceEvaluator(str(run["onnx"])).run(None, {"obs": obs})[0]
+    assert got.shape == (obs.shape[0], 4)
+    assert np.max(np.abs(got - want)) <= TOL
+    # Batch 1 works too (the batch is symbolic).
+    one = ReferenceEvaluator(str(run["onnx"])).run(None, {"obs": obs[:1]})[0]
+    assert np.max(np.abs(one - want[:1])) <= TOL
+
+
+def test_torch_matches_rust_runtime(run, tmp_path):
+    obs = observations()
+    want = torch_actions(run["out"] / "model_1.pt", obs)
+    obs_path = tmp_path / "obs.npy"
+    np.save(obs_path, obs)
+    got = rust_actions(run["onnx"], obs_path)
+    assert got.shape == want.shape
+    err = float(np.max(np.abs(got - want)))
+    assert err <= TOL, f"Rust runtime differs from torch by {err}"
+
+
+def test_export_checkpoint_alone(run, tmp_path):
+    path = tmp_path / "again.onnx"
+    assert slung_export.main([str(run["out"] / "model_1.pt"), "--out", str(path)]) == 0
+    obs = observations(16)
+    a = ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0]
+    b = ReferenceEvaluator(str(run["onnx"])).run(None, {"obs": obs})[0]
+    np.testing.assert_array_equal(a, b)
+    assert slung_export.summarize(path)["slung.iterations"] == "2"
+
+
+def test_resume(run, tmp_path):
+    ckpt = run["out"] / "model_1.pt"
+    out = tmp_path / "resumed"
+    summary = slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
+                                "--steps-per-env", "16", "--threads", "1", "--no-random-ep-len"])
+    assert summary["first_iteration"] == 2 and summary["iterations"] == 1 and summary["total_iterations"] == 3
+    assert (out / "model_2.pt").is_file()
+    saved = torch.load(out / "model_2.pt", weights_only=False)
+    before = torch.load(ckpt, weights_only=False)
+    assert saved["iter"] == 2
+    # Training continued from the checkpoint: the normalizer kept counting.
+    assert int(saved["actor_state_dict"]["obs_normalizer.count"]) > int(before["actor_state_dict"]["obs_normalizer.count"])
+    assert slung_export.summarize(out / "policy.onnx")["slung.iterations"] == "3"
+    # The task came from the checkpoint.
+    assert (out / "task.toml").read_text() == before["infos"]["slung"]["task_spec"]
+
+
+def test_resume_refuses_a_mismatched_task(run, tmp_path):
+    with pytest.raises(SystemExit, match="obs/act sizes"):
+        slung_train.main(["--resume", str(run["out"] / "model_1.pt"), "--task", "hover3", "--iterations", "1",
+                          "--out", str(tmp_path / "x"), "--envs", "2", "--threads", "1"])

@@ -1,0 +1,280 @@
+"""Train a slung task with rsl-rl's PPO (`OnPolicyRunner`) on the Rust vectorized env.
+
+    python -m slung_train.train --task hover1 --iterations 300 --envs 100 --seed 0 \\
+        --out runs/hover1 --threads 1 --export policies/hover1.onnx
+    python -m slung_train.train --resume runs/hover1/model_299.pt --iterations 200
+
+Writes into `--out`: TensorBoard event files (rsl-rl's logger), checkpoints `model_<it>.pt`
+(atomically: a temporary file then `os.replace`), `task.toml` (the full task), `train_cfg.json`
+(the rsl-rl configuration), `train_summary.json` (timings, final reward) and, unless
+`--export` names another path, `policy.onnx` (see `slung_train.export`).
+
+Checkpoints are rsl-rl checkpoints with `infos["slung"]` added (task TOML, sizes, the rsl-rl
+configuration, the command line), enough to rebuild and export the actor alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from rsl_rl.runners import OnPolicyRunner
+
+from slung_train.env import SlungVecEnv
+from slung_train.export import INFOS_KEY, default_file_mode, export_onnx
+
+
+def make_train_cfg(args: argparse.Namespace) -> dict[str, Any]:
+    """The rsl-rl-lib 5.5.1 runner configuration (keys as `OnPolicyRunner`/`PPO` read them)."""
+    hidden = list(args.hidden)
+    return {
+        "num_steps_per_env": args.steps_per_env,
+        "save_interval": args.save_interval,
+        "obs_groups": {"actor": ["policy"], "critic": ["policy"]},
+        "check_for_nan": True,
+        "logger": "tensorboard",
+        "run_name": Path(args.out).name,
+        "algorithm": {
+            "class_name": "PPO",
+            "num_learning_epochs": 10,
+            "num_mini_batches": args.mini_batches,
+            "clip_param": 0.2,
+            "gamma": 0.99,
+            "lam": 0.95,
+            "value_loss_coef": 1.0,
+            "entropy_coef": args.entropy_coef,
+            "learning_rate": args.lr,
+            "max_grad_norm": 1.0,
+            "optimizer": "adam",
+            "use_clipped_value_loss": True,
+            "schedule": "adaptive",
+            "desired_kl": 0.01,
+            "normalize_advantage_per_mini_batch": False,
+            "rnd_cfg": None,
+            "symmetry_cfg": None,
+        },
+        "actor": {
+            "class_name": "MLPModel",
+            "hidden_dims": hidden,
+            "activation": "elu",
+            "obs_normalization": True,
+            "distribution_cfg": {
+                "class_name": "GaussianDistribution",
+                "init_std": args.init_std,
+                "std_type": "scalar",
+            },
+        },
+        "critic": {
+            "class_name": "MLPModel",
+            "hidden_dims": hidden,
+            "activation": "elu",
+            "obs_normalization": True,
+        },
+    }
+
+
+def _atomic_write_bytes(path: Path, write) -> None:
+    """Calls `write(tmp_path)` then renames the temporary file onto `path`."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.chmod(tmp, default_file_mode())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    _atomic_write_bytes(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+
+
+class SlungRunner(OnPolicyRunner):
+    """`OnPolicyRunner` whose checkpoints are written atomically and carry slung's infos."""
+
+    def __init__(self, env: SlungVecEnv, train_cfg: dict, log_dir: str | None, slung_infos: dict) -> None:
+        super().__init__(env, train_cfg, log_dir=log_dir, device="cpu")
+        self.slung_infos = slung_infos
+        self.collect_time = 0.0
+        self.learn_time = 0.0
+        self.iterations_run = 0
+        log = self.logger.log
+
+        def timed_log(*a: Any, **kw: Any) -> None:
+            self.collect_time += kw["collect_time"]
+            self.learn_time += kw["learn_time"]
+            self.iterations_run += 1
+            log(*a, **kw)
+
+        self.logger.log = timed_log  # type: ignore[method-assign]
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        saved = self.alg.save()
+        saved["iter"] = self.current_learning_iteration
+        merged = dict(infos or {})
+        merged[INFOS_KEY] = dict(self.slung_infos, iterations=self.current_learning_iteration + 1)
+        saved["infos"] = merged
+        _atomic_write_bytes(Path(path), lambda tmp: torch.save(saved, tmp))
+        self.logger.save_model(path, self.current_learning_iteration)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog="python -m slung_train.train",
+        description="Train a slung task with rsl-rl PPO on the Rust vectorized env.",
+    )
+    p.add_argument("--task", default=None, help="builtin task name or task .toml (default hover1, or the checkpoint's task on --resume)")
+    p.add_argument("--iterations", type=int, default=300, help="PPO iterations to run (more, on --resume)")
+    p.add_argument("--envs", type=int, default=100, help="parallel envs")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="run directory (default runs/<task>-<time>, or the checkpoint's directory on --resume)")
+    p.add_argument("--resume", default=None, metavar="CKPT", help="continue from this checkpoint (weights, optimizer, normalizer, iteration)")
+    p.add_argument("--threads", type=int, default=0, help="Rust env threads (0 = all cores)")
+    p.add_argument("--torch-threads", type=int, default=None, help="torch intra-op threads (default: --threads, or all cores)")
+    p.add_argument("--export", default=None, metavar="ONNX", help="where to export the final policy (default OUT/policy.onnx)")
+    p.add_argument("--no-export", action="store_true", help="do not export an ONNX policy at the end")
+    p.add_argument("--steps-per-env", type=int, default=64, help="rollout length per iteration")
+    p.add_argument("--mini-batches", type=int, default=4)
+    p.add_argument("--lr", type=float, default=1e-3, help="initial learning rate (adaptive KL schedule)")
+    p.add_argument("--entropy-coef", type=float, default=0.005)
+    p.add_argument("--init-std", type=float, default=0.5, help="initial action noise std")
+    p.add_argument("--hidden", type=int, nargs="+", default=[128, 128], help="MLP hidden sizes (actor and critic)")
+    p.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
+    p.add_argument("--no-random-ep-len", action="store_true", help="do not randomize initial episode lengths")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """Runs training; returns the summary written to `train_summary.json`."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parse_args(argv)
+    command = shlex.join(["python", "-m", "slung_train.train", *argv])
+
+    resume_infos = None
+    resume_dict = None
+    if args.resume:
+        resume_dict = torch.load(args.resume, map_location="cpu", weights_only=False)
+        resume_infos = (resume_dict.get("infos") or {}).get(INFOS_KEY)
+        if resume_infos is None:
+            raise SystemExit(f"{args.resume}: not a slung_train checkpoint (no infos['{INFOS_KEY}'])")
+
+    if args.out is None:
+        if args.resume:
+            args.out = str(Path(args.resume).resolve().parent)
+        else:
+            args.out = os.path.join("runs", f"{args.task or 'hover1'}-{time.strftime('%Y%m%d-%H%M%S')}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    task = args.task
+    if task is None and resume_infos is not None:
+        # The checkpoint's own task, exactly as trained.
+        task = str(out / "task.toml")
+        if not (out / "task.toml").exists() or (out / "task.toml").read_text() != resume_infos["task_spec"]:
+            _atomic_write_text(out / "task.toml", resume_infos["task_spec"])
+    task = task or "hover1"
+
+    torch_threads = args.torch_threads or (args.threads if args.threads > 0 else os.cpu_count() or 1)
+    torch.set_num_threads(torch_threads)
+    torch.manual_seed(args.seed)
+    np.random.seed(args.seed)
+
+    env = SlungVecEnv(task, num_envs=args.envs, seed=args.seed, threads=args.threads, log_interval=args.steps_per_env)
+    if resume_infos is not None and (resume_infos["obs_dim"], resume_infos["act_dim"]) != (env.num_obs, env.num_actions):
+        raise SystemExit(
+            f"task {task} has obs/act sizes ({env.num_obs}, {env.num_actions}) but the checkpoint "
+            f"was trained with ({resume_infos['obs_dim']}, {resume_infos['act_dim']})"
+        )
+    train_cfg = make_train_cfg(args)
+    if resume_infos is not None:
+        # The network shapes must be the checkpoint's.
+        train_cfg["actor"] = resume_infos["train_cfg"]["actor"]
+        train_cfg["critic"] = resume_infos["train_cfg"]["critic"]
+    if (out / "task.toml").resolve() != Path(task).resolve():
+        _atomic_write_text(out / "task.toml", env.task_spec)
+    _atomic_write_text(out / "train_cfg.json", json.dumps(train_cfg, indent=2) + "\n")
+
+    infos = {
+        "task_name": env.task_name,
+        "task_spec": env.task_spec,
+        "obs_dim": env.num_obs,
+        "act_dim": env.num_actions,
+        "train_cfg": json.loads(json.dumps(train_cfg)),
+        "train_command": command,
+        "num_envs": env.num_envs,
+        "seed": args.seed,
+    }
+    runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos)
+    if args.resume:
+        runner.load(args.resume, map_location="cpu")
+        # rsl-rl stores the last finished iteration; continue after it.
+        runner.current_learning_iteration = int(resume_dict["iter"]) + 1
+    start_it = runner.current_learning_iteration
+
+    wall0 = time.perf_counter()
+    runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=not args.no_random_ep_len)
+    wall = time.perf_counter() - wall0
+
+    last_it = runner.current_learning_iteration
+    checkpoint = out / f"model_{last_it}.pt"
+    onnx_path = None
+    if not args.no_export:
+        onnx_path = export_onnx(
+            runner.alg.get_policy(),
+            args.export or (out / "policy.onnx"),
+            task_spec=env.task_spec,
+            task_name=env.task_name,
+            iterations=last_it + 1,
+            train_command=command,
+        )
+
+    rew = list(runner.logger.rewbuffer)
+    lens = list(runner.logger.lenbuffer)
+    iters = runner.iterations_run
+    summary = {
+        "task": env.task_name,
+        "num_envs": env.num_envs,
+        "steps_per_env": args.steps_per_env,
+        "seed": args.seed,
+        "threads": args.threads,
+        "torch_threads": torch_threads,
+        "first_iteration": start_it,
+        "iterations": iters,
+        "total_iterations": last_it + 1,
+        "wall_time_s": wall,
+        "iteration_time_s": wall / max(iters, 1),
+        "iterations_per_s": iters / wall if wall > 0 else None,
+        "collect_time_s": runner.collect_time,
+        "learn_time_s": runner.learn_time,
+        "env_step_time_s": env.step_time,
+        "env_step_calls": env.step_count,
+        "env_step_share": env.step_time / wall if wall > 0 else None,
+        "env_steps_per_s": env.step_count * env.num_envs / env.step_time if env.step_time > 0 else None,
+        "mean_reward": statistics.mean(rew) if rew else None,
+        "mean_episode_length": statistics.mean(lens) if lens else None,
+        "final_learning_rate": runner.alg.learning_rate,
+        "checkpoint": str(checkpoint),
+        "onnx": str(onnx_path) if onnx_path else None,
+        "command": command,
+    }
+    _atomic_write_text(out / "train_summary.json", json.dumps(summary, indent=2) + "\n")
+    print(json.dumps(summary, indent=2))
+    return summary
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# The whole test suite, Rust and Python, from a fresh machine: installs what it needs.
+#   Rust: cargo test (release profile: one build of tract serves tests, benches and the CLI).
+#   Python: builds the venv (~/.cache/slung/venv) and the `slung` module, then pytest
+#   (env contract, zero-copy, bad actions, train → export → Rust runtime round trip).
+# Reuses ~/.cache/slung/{target,venv} when present; builds them from nothing when absent.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$here"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}"
+echo "== cargo test (workspace, release)"
+cargo test --release --workspace --exclude slung-python
+echo "== python: venv + slung module"
+venv="$("$here/scripts/build-python.sh" | tail -n 1)"
+cargo build --release -p slung-cli
+export SLUNG_BIN="$CARGO_TARGET_DIR/release/slung"
+echo "== pytest"
+PYTHONPATH="$here/python/train${PYTHONPATH:+:$PYTHONPATH}" "$venv/bin/python" -m pytest -q python/tests
