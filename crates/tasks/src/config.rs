@@ -3,6 +3,7 @@
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use slung_dynamics::{presets, Integrator, SystemSpec};
 
+use crate::track::TrackSpec;
 use crate::TaskError;
 
 /// The system flown: a preset name (`"hover3"`) or a full [`SystemSpec`] table.
@@ -65,6 +66,9 @@ pub struct SimConfig {
     /// Episode length [s] (time limit → truncation). Default 8.
     #[serde(default = "d_episode")]
     pub episode_seconds: f64,
+    /// Episode length of evaluation episodes [s]; default `episode_seconds`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eval_episode_seconds: Option<f64>,
 }
 
 fn d_control_dt() -> f64 {
@@ -84,6 +88,7 @@ impl Default for SimConfig {
             substeps: d_substeps(),
             integrator: Integrator::Rk4,
             episode_seconds: d_episode(),
+            eval_episode_seconds: None,
         }
     }
 }
@@ -120,16 +125,166 @@ fn d_goal() -> [f64; 3] {
     [0.0, 0.0, 5.0]
 }
 
+/// The track raced: a built-in name (`"split_s"`, `"circle"`, `"figure8"`), a path to a track
+/// TOML file, or an inline track table. [`crate::Task::new`] resolves names and paths into the
+/// inline form, so a task's TOML (and an exported policy's metadata) is self-contained.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TrackChoice {
+    /// Built-in name or file path.
+    Named(String),
+    /// Inline track.
+    Spec(Box<TrackSpec>),
+}
+
+impl Serialize for TrackChoice {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            TrackChoice::Named(name) => s.serialize_str(name),
+            TrackChoice::Spec(spec) => spec.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for TrackChoice {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = toml::Value::deserialize(d)?;
+        match v {
+            toml::Value::String(s) => Ok(TrackChoice::Named(s)),
+            other => TrackSpec::deserialize(other)
+                .map(|s| TrackChoice::Spec(Box::new(s)))
+                .map_err(|e| D::Error::custom(format!("track: {e}"))),
+        }
+    }
+}
+
+/// Start states of race episodes: the payload at rest at the track's start, the quads in the
+/// hover configuration (links hanging straight down for n = 1; for n > 1 a symmetric cone of
+/// `cone_deg`), rotated to the start yaw; then perturbed by up to `position_m` (uniform cube),
+/// `velocity_mps` (ball) and `angle_deg` (each link direction and quad attitude, random axis).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RaceStartConfig {
+    /// Cone angle of the hover configuration for n > 1 [deg]. Default 30.
+    pub cone_deg: f64,
+    /// Position perturbation [m]. Default 0.1.
+    pub position_m: f64,
+    /// Velocity perturbation [m/s]. Default 0.1.
+    pub velocity_mps: f64,
+    /// Angle perturbation of links and quads [deg]. Default 3.
+    pub angle_deg: f64,
+}
+
+impl Default for RaceStartConfig {
+    fn default() -> Self {
+        Self {
+            cone_deg: 30.0,
+            position_m: 0.1,
+            velocity_mps: 0.1,
+            angle_deg: 3.0,
+        }
+    }
+}
+
+/// Distributed initialization (seed §2.2.3): during training, valid states reached along the
+/// track are kept per segment (segment k = flying toward gate k); a reset starts from a saved
+/// state of the segment where the agent last crashed with probability `1 − start_fraction`, else
+/// from the start pose.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DistributedInitConfig {
+    /// Switch. Default off.
+    pub enabled: bool,
+    /// Share of resets from the start pose. Default 0.3.
+    pub start_fraction: f64,
+    /// States kept per segment (ring buffer). Default 128.
+    pub states_per_segment: u32,
+    /// Save a state every this many control steps of an env. Default 10.
+    pub save_every: u32,
+}
+
+impl Default for DistributedInitConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            start_fraction: 0.3,
+            states_per_segment: 128,
+            save_every: 10,
+        }
+    }
+}
+
+/// Randomization curriculum (seed §2.2.3): at training resets an extra initial-state
+/// disturbance of amplitude `level · (position_m, velocity_mps, angle_deg)` is applied, with
+/// `level` growing linearly from `initial` to 1 over `ramp_steps` control steps per env.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurriculumConfig {
+    /// Switch. Default off.
+    pub enabled: bool,
+    /// Level at the start of training, in [0, 1]. Default 0.
+    pub initial: f64,
+    /// Control steps per env over which the level reaches 1. Default 20000 (≈ 830 PPO
+    /// iterations of 24 steps).
+    pub ramp_steps: u64,
+    /// Full-level position disturbance [m]. Default 1.
+    pub position_m: f64,
+    /// Full-level velocity disturbance [m/s]. Default 1.5.
+    pub velocity_mps: f64,
+    /// Full-level angle disturbance [deg]. Default 15.
+    pub angle_deg: f64,
+}
+
+impl Default for CurriculumConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            initial: 0.0,
+            ramp_steps: 20_000,
+            position_m: 1.0,
+            velocity_mps: 1.5,
+            angle_deg: 15.0,
+        }
+    }
+}
+
+/// Race task parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RaceConfig {
+    /// The track.
+    pub track: TrackChoice,
+    /// Start states.
+    #[serde(default)]
+    pub start: RaceStartConfig,
+    /// Distributed initialization (training only).
+    #[serde(default)]
+    pub distributed_init: DistributedInitConfig,
+    /// Randomization curriculum (training only).
+    #[serde(default)]
+    pub curriculum: CurriculumConfig,
+    /// Quad–quad distance counted as a proximity event [m] (reported, not penalized). Default 0.4.
+    #[serde(default = "d_proximity")]
+    pub proximity_m: f64,
+}
+
+fn d_proximity() -> f64 {
+    0.4
+}
+
 /// Which task, with its own parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum TaskKindConfig {
     /// Bring the payload to a goal and hover there.
     Hover(HoverConfig),
+    /// Race the payload through the gates of a track.
+    Race(RaceConfig),
 }
 
-/// Reward weights. Each shaped term is `weight · exp(−‖x‖)` (seed §2.2.1); quad terms are
-/// averaged over quads so the scale does not grow with n. A crash costs
+/// Reward weights. Hover: each shaped term is `weight · exp(−‖x‖)` (seed §2.2.1); quad terms
+/// are averaged over quads so the scale does not grow with n. Race: `progress` per metre of gate
+/// progress, `gate_bonus` per gate passed, `lap_bonus` per lap. Both: a crash costs
 /// `crash_per_mps · impact speed [m/s] + crash_base`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -148,6 +303,14 @@ pub struct RewardConfig {
     pub crash_per_mps: f64,
     /// Constant crash penalty. Default 0.
     pub crash_base: f64,
+    /// Race: reward per metre of progress toward the next gate's centre. Default 1.
+    pub progress: f64,
+    /// Race: bonus per gate passed. Default 0.
+    pub gate_bonus: f64,
+    /// Race: bonus per completed lap. Default 10.
+    pub lap_bonus: f64,
+    /// Race: penalty per (rad/s) of quad body rate, mean over quads, per step. Default 0.
+    pub body_rate_penalty: f64,
 }
 
 impl Default for RewardConfig {
@@ -160,6 +323,10 @@ impl Default for RewardConfig {
             quad_velocity: 0.25,
             crash_per_mps: 10.0,
             crash_base: 0.0,
+            progress: 1.0,
+            gate_bonus: 0.0,
+            lap_bonus: 10.0,
+            body_rate_penalty: 0.0,
         }
     }
 }
@@ -316,6 +483,11 @@ impl TaskConfig {
                 format!("must be ≥ control_dt, got {}", s.episode_seconds),
             ));
         }
+        if let Some(e) = s.eval_episode_seconds {
+            if !(e.is_finite() && e >= s.control_dt) {
+                return Err(TaskError::invalid("sim.eval_episode_seconds", format!("must be ≥ control_dt, got {e}")));
+            }
+        }
         for k in 0..3 {
             let (lo, hi) = (self.arena.min[k], self.arena.max[k]);
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
@@ -334,6 +506,14 @@ impl TaskConfig {
             ("quad_velocity", r.quad_velocity),
             ("crash_per_mps", r.crash_per_mps),
             ("crash_base", r.crash_base),
+            ("progress", r.progress),
+            ("gate_bonus", r.gate_bonus),
+            ("lap_bonus", r.lap_bonus),
+            ("body_rate_penalty", r.body_rate_penalty),
+            ("progress", r.progress),
+            ("gate_bonus", r.gate_bonus),
+            ("lap_bonus", r.lap_bonus),
+            ("body_rate_penalty", r.body_rate_penalty),
         ] {
             finite_nonneg(&format!("reward.{n}"), v)?;
         }
@@ -350,6 +530,33 @@ impl TaskConfig {
                         ));
                     }
                 }
+            }
+            TaskKindConfig::Race(r) => {
+                let st = &r.start;
+                for (n, v) in [("cone_deg", st.cone_deg), ("position_m", st.position_m), ("velocity_mps", st.velocity_mps), ("angle_deg", st.angle_deg)] {
+                    finite_nonneg(&format!("task.race.start.{n}"), v)?;
+                }
+                if st.cone_deg >= 80.0 {
+                    return Err(TaskError::invalid("task.race.start.cone_deg", "must be < 80"));
+                }
+                let d = &r.distributed_init;
+                if !(0.0..=1.0).contains(&d.start_fraction) {
+                    return Err(TaskError::invalid("task.race.distributed_init.start_fraction", "must be in [0, 1]"));
+                }
+                if d.states_per_segment == 0 || d.save_every == 0 {
+                    return Err(TaskError::invalid("task.race.distributed_init.states_per_segment", "states_per_segment and save_every must be ≥ 1"));
+                }
+                let c = &r.curriculum;
+                if !(0.0..=1.0).contains(&c.initial) {
+                    return Err(TaskError::invalid("task.race.curriculum.initial", "must be in [0, 1]"));
+                }
+                if c.ramp_steps == 0 {
+                    return Err(TaskError::invalid("task.race.curriculum.ramp_steps", "must be ≥ 1"));
+                }
+                for (n, v) in [("position_m", c.position_m), ("velocity_mps", c.velocity_mps), ("angle_deg", c.angle_deg)] {
+                    finite_nonneg(&format!("task.race.curriculum.{n}"), v)?;
+                }
+                finite_nonneg("task.race.proximity_m", r.proximity_m)?;
             }
         }
         Ok(())

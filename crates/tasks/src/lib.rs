@@ -24,14 +24,16 @@
 pub mod config;
 mod error;
 pub mod hover;
+pub mod race;
 mod rng;
 mod task;
+pub mod track;
 pub mod terms;
 
 pub use config::TaskConfig;
 pub use error::TaskError;
 pub use rng::Rng;
 pub use task::{
-    builtin_toml, EpisodeState, ResetMode, StepOutcome, Task, TaskScratch, Termination,
+    builtin_toml, EpisodeState, ResetContext, ResetMode, StepOutcome, Task, TaskScratch, Termination,
     BUILTIN_NAMES,
 };

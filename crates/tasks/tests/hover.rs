@@ -84,13 +84,8 @@ fn reward_is_largest_at_rest_on_the_goal_and_crashes_are_penalized_by_impact_spe
     let model = task.model();
     let w = task.config().reward;
     let state = State::hover(model, [0.0, 0.0, 5.0]);
-    let terms = slung_tasks::hover::reward_terms(
-        match &task.config().task {
-            slung_tasks::config::TaskKindConfig::Hover(h) => h,
-        },
-        model,
-        &state.view(),
-    );
+    let hc = slung_tasks::config::HoverConfig { goal: [0.0, 0.0, 5.0] };
+    let terms = slung_tasks::hover::reward_terms(&hc, model, &state.view());
     assert!(terms.iter().all(|t| (t - 1.0).abs() < 1e-12), "{terms:?}");
     let _ = w;
     // A payload falling onto the ground.
@@ -132,7 +127,10 @@ fn non_finite_actions_terminate_and_time_limit_truncates() {
     let mut s = State::hover(task.model(), [0.0, 0.0, 5.0])
         .as_slice()
         .to_vec();
-    let mut ep = EpisodeState::default();
+    let mut ep = EpisodeState {
+        max_steps: task.max_episode_steps(),
+        ..EpisodeState::default()
+    };
     let hover = (task.model().static_hover_thrusts()[0] / task.model().max_collective_thrust()
         * 2.0
         - 1.0) as f32;

@@ -33,7 +33,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 use slung_tasks::terms::CrashKind;
-use slung_tasks::{EpisodeState, ResetMode, Rng, Task, TaskScratch, Termination};
+use slung_tasks::{EpisodeState, ResetContext, ResetMode, Rng, Task, TaskScratch, Termination};
 use thiserror::Error;
 
 /// Errors of the vectorized env.
@@ -115,6 +115,8 @@ pub struct Finished {
     pub truncated: bool,
     /// Unweighted shaped reward terms, summed over the episode.
     pub term_sums: [f64; 8],
+    /// The episode's final bookkeeping (race: gates, laps, lap times, …).
+    pub episode: EpisodeState,
 }
 
 #[derive(Debug, Default, Clone)]
@@ -128,6 +130,55 @@ struct LogAcc {
     timeouts: u64,
     terms: [f64; 8],
     env_steps: u64,
+    gates: f64,
+    laps: f64,
+}
+
+/// Saved valid states per track segment (distributed initialization), ring buffers filled in
+/// env order after each step, read-only while envs step: deterministic.
+#[derive(Debug, Clone, Default)]
+struct SegmentPool {
+    cap: usize,
+    every: u32,
+    states: Vec<Vec<f64>>,
+    pushes: Vec<usize>,
+    crash_segment: Option<u32>,
+}
+
+impl SegmentPool {
+    fn new(task: &Task) -> Option<Self> {
+        let rc = task.race_config()?;
+        let d = rc.distributed_init;
+        if !d.enabled {
+            return None;
+        }
+        let segments = task.track().map_or(0, |t| t.len());
+        Some(Self {
+            cap: d.states_per_segment as usize,
+            every: d.save_every,
+            states: vec![Vec::new(); segments],
+            pushes: vec![0; segments],
+            crash_segment: None,
+        })
+    }
+
+    fn push(&mut self, segment: usize, state: &[f64]) {
+        let sd = state.len();
+        let buf = &mut self.states[segment];
+        let k = self.pushes[segment] % self.cap;
+        if buf.len() < self.cap * sd {
+            buf.extend_from_slice(state);
+        } else {
+            buf[k * sd..(k + 1) * sd].copy_from_slice(state);
+        }
+        self.pushes[segment] += 1;
+    }
+
+    fn saved(&self) -> Option<(&[f64], u32)> {
+        let seg = self.crash_segment?;
+        let buf = &self.states[seg as usize];
+        (!buf.is_empty()).then_some((buf.as_slice(), seg))
+    }
 }
 
 /// N envs of one task, stepped in parallel. See the crate docs for the buffer layout.
@@ -148,6 +199,8 @@ pub struct VecEnv {
     finished: Vec<Option<Finished>>,
     scratch: Vec<TaskScratch>,
     log: LogAcc,
+    segments: Option<SegmentPool>,
+    steps_taken: u64,
 }
 
 impl std::fmt::Debug for VecEnv {
@@ -216,6 +269,8 @@ impl VecEnv {
             finished: vec![None; n],
             scratch,
             log: LogAcc::default(),
+            segments: SegmentPool::new(&task),
+            steps_taken: 0,
             task: Arc::new(task),
         };
         env.reset();
@@ -307,6 +362,12 @@ impl VecEnv {
         let sd = task.state_dim();
         let od = task.obs_dim();
         let pool = Arc::clone(&self.pool);
+        let level = self.curriculum_level();
+        let saved_pool = self.segments.take();
+        let ctx = ResetContext {
+            curriculum_level: level,
+            saved: saved_pool.as_ref().and_then(SegmentPool::saved),
+        };
         let chunks = self.chunks();
         pool.install(|| {
             chunks.into_par_iter().for_each(|ch| {
@@ -330,9 +391,10 @@ impl VecEnv {
                             termination: out.termination,
                             truncated: out.truncated,
                             term_sums: ep.term_sums,
+                            episode: *ep,
                         });
                         if auto {
-                            task.reset(mode, &mut ch.rngs[j], st, ep);
+                            task.reset_with(mode, &mut ch.rngs[j], st, ep, &ctx);
                         } else {
                             ch.active[j] = false;
                         }
@@ -342,7 +404,27 @@ impl VecEnv {
                 }
             });
         });
-        // Sequential, ordered reduction of the episode log: deterministic.
+        self.segments = saved_pool;
+        self.steps_taken += 1;
+        // Sequential, ordered updates (segment pool, log): deterministic.
+        if let Some(p) = self.segments.as_mut() {
+            let sd = self.task.state_dim();
+            for e in 0..n {
+                match &self.finished[e] {
+                    Some(f) => {
+                        if matches!(f.termination, Some(Termination::Crash(_))) {
+                            p.crash_segment = Some(f.episode.next_gate);
+                        }
+                    }
+                    None => {
+                        let ep = &self.episodes[e];
+                        if self.active[e] && ep.steps > 0 && ep.steps % p.every == 0 {
+                            p.push(ep.next_gate as usize, &self.states[e * sd..(e + 1) * sd]);
+                        }
+                    }
+                }
+            }
+        }
         self.log.env_steps += n as u64;
         for f in self.finished.iter().flatten() {
             let l = &mut self.log;
@@ -367,8 +449,33 @@ impl VecEnv {
             for k in 0..8 {
                 l.terms[k] += f.term_sums[k] / f64::from(f.steps.max(1));
             }
+            l.gates += f64::from(f.episode.gates_passed);
+            l.laps += f64::from(f.episode.laps);
         }
         Ok(())
+    }
+
+    /// Curriculum level in [0, 1] for the next resets: `initial + (1 − initial) · steps / ramp`
+    /// (race tasks with the curriculum on; 0 otherwise).
+    pub fn curriculum_level(&self) -> f64 {
+        match self.task.race_config() {
+            Some(rc) if rc.curriculum.enabled => {
+                let c = rc.curriculum;
+                let f = (self.steps_taken as f64 / c.ramp_steps as f64).min(1.0);
+                c.initial + (1.0 - c.initial) * f
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Control steps taken by each env since construction (drives the curriculum).
+    pub fn steps_taken(&self) -> u64 {
+        self.steps_taken
+    }
+
+    /// Sets the step counter that drives the curriculum (e.g. when resuming training).
+    pub fn set_steps_taken(&mut self, steps: u64) {
+        self.steps_taken = steps;
     }
 
     /// The task.
@@ -472,6 +579,13 @@ impl VecEnv {
             for (k, name) in self.task.term_names().iter().enumerate() {
                 out.push((format!("reward/{name}"), l.terms[k] / ne));
             }
+            if self.task.track().is_some() {
+                out.push(("episode/gates_passed".into(), l.gates / ne));
+                out.push(("episode/laps".into(), l.laps / ne));
+            }
+        }
+        if self.task.track().is_some() {
+            out.push(("train/curriculum_level".into(), self.curriculum_level()));
         }
         out.push(("episode/crash_ground".into(), l.crashes[0] as f64));
         out.push(("episode/crash_wall".into(), l.crashes[1] as f64));

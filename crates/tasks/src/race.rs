@@ -1,0 +1,155 @@
+//! The race task (seed §2.2.2): fly the payload through the gates of a track, in order, fast.
+//!
+//! Observation (15 + 15 n, `f32`): the four corners of the next gate's opening relative to the
+//! payload [m, world] (4 × 3, corner order of [`crate::track::Gate::corners`]), the payload
+//! velocity [m/s, world] (3), then per quad: rotation matrix R_i row-major (9), velocity
+//! [m/s, world] (3), link direction q_i (3).
+//!
+//! Reward per control step: `progress · (d_prev − d_now)` (distance of the payload to the next
+//! gate's centre; across a gate passage the two halves are measured to the old and the new gate),
+//! `+ gate_bonus` per gate, `+ lap_bonus` per lap, `− body_rate_penalty · mean ‖Ω_i‖`, and on a
+//! crash (ground, walls, gate frame) `−(crash_per_mps · impact speed + crash_base)`. Only the
+//! payload's contacts are penalized; quad–quad proximity and quad–gate-frame crossings are
+//! counted in [`crate::EpisodeState`] for reports.
+
+use glam::{DQuat, DVec3};
+use slung_dynamics::{Model, State, StateRef};
+
+use crate::config::RaceStartConfig;
+use crate::terms;
+use crate::track::{Crossing, Track};
+use crate::Rng;
+
+/// Observation length for `n` quadrotors: 15 + 15 n.
+pub const fn obs_dim(n: usize) -> usize {
+    15 + 15 * n
+}
+
+/// Writes the race observation for the gate `next_gate`.
+pub fn observe(track: &Track, model: &Model, s: &StateRef<'_>, next_gate: usize, out: &mut [f32]) {
+    let p = s.payload_position();
+    let gate = &track.gates[next_gate % track.len()];
+    for (k, c) in gate.corners().iter().enumerate() {
+        terms::put3(&mut out[3 * k..3 * k + 3], *c - p);
+    }
+    terms::put3(&mut out[12..15], s.payload_velocity());
+    terms::quad_rotation_velocity_link_block(&mut out[15..], model, s);
+}
+
+/// Amplitudes of an initial-state disturbance.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Disturbance {
+    /// Payload position, uniform in a cube of this half-width [m].
+    pub position_m: f64,
+    /// Payload velocity, uniform in a ball of this radius [m/s] (quads follow rigidly).
+    pub velocity_mps: f64,
+    /// Each link direction and quad attitude rotated by up to this angle [deg], random axis.
+    pub angle_deg: f64,
+}
+
+impl Disturbance {
+    /// Component-wise sum.
+    pub fn plus(self, o: Disturbance) -> Disturbance {
+        Disturbance {
+            position_m: self.position_m + o.position_m,
+            velocity_mps: self.velocity_mps + o.velocity_mps,
+            angle_deg: self.angle_deg + o.angle_deg,
+        }
+    }
+}
+
+fn small_rotation(rng: &mut Rng, max_deg: f64) -> DQuat {
+    if max_deg <= 0.0 {
+        return DQuat::IDENTITY;
+    }
+    DQuat::from_axis_angle(rng.on_sphere(), rng.uniform(0.0, max_deg.to_radians()))
+}
+
+/// Perturbs a state in place (see [`Disturbance`]); keeps it on its manifolds.
+pub fn disturb(model: &Model, d: Disturbance, rng: &mut Rng, state: &mut [f64]) {
+    let layout = model.layout();
+    let r = d.position_m;
+    for k in 0..3 {
+        state[k] += rng.uniform(-r, r);
+    }
+    let dv = rng.in_ball(d.velocity_mps);
+    for k in 0..3 {
+        state[3 + k] += dv[k];
+    }
+    for i in 0..model.n() {
+        let lo = layout.link(i);
+        let rot = small_rotation(rng, d.angle_deg);
+        let q = rot * DVec3::new(state[lo], state[lo + 1], state[lo + 2]);
+        let w = rot * DVec3::new(state[lo + 3], state[lo + 4], state[lo + 5]);
+        let q = q.normalize();
+        let w = w - q.dot(w) * q;
+        state[lo..lo + 3].copy_from_slice(&q.to_array());
+        state[lo + 3..lo + 6].copy_from_slice(&w.to_array());
+        let qo = layout.quad(i);
+        let att = small_rotation(rng, d.angle_deg) * DQuat::from_xyzw(state[qo + 1], state[qo + 2], state[qo + 3], state[qo]);
+        let att = att.normalize();
+        state[qo..qo + 4].copy_from_slice(&[att.w, att.x, att.y, att.z]);
+    }
+}
+
+/// The nominal start: payload at rest at the start position, quads in the hover configuration
+/// (cone `cone_deg` for n > 1), rotated to the start yaw.
+pub fn nominal_start(cfg: &RaceStartConfig, track: &Track, model: &Model, out: &mut [f64]) {
+    let (st, _) = State::symmetric_hover(model, track.spec.start.position, cfg.cone_deg.to_radians());
+    out.copy_from_slice(st.as_slice());
+    let yaw = DQuat::from_rotation_z(track.spec.start.yaw_deg.to_radians());
+    let layout = model.layout();
+    for i in 0..model.n() {
+        let lo = layout.link(i);
+        let q = yaw * DVec3::new(out[lo], out[lo + 1], out[lo + 2]);
+        out[lo..lo + 3].copy_from_slice(&q.to_array());
+        let qo = layout.quad(i);
+        let att = (yaw * DQuat::from_xyzw(out[qo + 1], out[qo + 2], out[qo + 3], out[qo])).normalize();
+        out[qo..qo + 4].copy_from_slice(&[att.w, att.x, att.y, att.z]);
+    }
+}
+
+/// What happened to the payload's path segment with respect to the gates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GateEvent {
+    /// Nothing.
+    None,
+    /// The target gate was passed at this fraction of the segment.
+    Passed(f64),
+    /// A gate frame was hit at this point [m, world].
+    Frame(DVec3),
+}
+
+/// Checks the segment `a → b` against the target gate (passing) and every gate (frames).
+pub fn gate_event(track: &Track, target: usize, a: DVec3, b: DVec3) -> GateEvent {
+    for (k, g) in track.gates.iter().enumerate() {
+        match g.crossing(a, b) {
+            Crossing::Frame(p) => return GateEvent::Frame(p),
+            Crossing::Passed(t) if k == target => return GateEvent::Passed(t),
+            _ => {}
+        }
+    }
+    GateEvent::None
+}
+
+/// Counts quads whose path segment `a_i → b_i` crosses a gate's frame border.
+pub fn quad_gate_contacts(track: &Track, a: &[DVec3], b: &[DVec3]) -> u32 {
+    a.iter()
+        .zip(b)
+        .filter(|(a, b)| track.gates.iter().any(|g| matches!(g.crossing(**a, **b), Crossing::Frame(_))))
+        .count() as u32
+}
+
+/// True when two quads are closer than `dist` [m].
+pub fn quads_too_close(model: &Model, s: &StateRef<'_>, dist: f64) -> bool {
+    let n = model.n();
+    for i in 0..n {
+        let pi = s.quad_position(model, i);
+        for j in i + 1..n {
+            if (pi - s.quad_position(model, j)).length() < dist {
+                return true;
+            }
+        }
+    }
+    false
+}

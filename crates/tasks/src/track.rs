@@ -1,0 +1,274 @@
+//! Race tracks: ordered gates, start pose, arena — TOML data a user can write.
+//!
+//! A gate's frame has its x axis along the passing direction (the gate normal), y to the left
+//! and z up for a yaw-only gate. The opening is `opening = [width, height]` [m] centred on the
+//! gate position; the frame is a border of width `frame` [m] around it. Passing: the payload's
+//! centre crosses the gate plane in the passing direction inside the opening, detected on the
+//! segment between consecutive states (no tunnelling at any speed). Crossing the plane inside the
+//! frame border (either way) is a crash.
+
+use glam::{DMat3, DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::config::ArenaConfig;
+use crate::TaskError;
+
+/// Start pose of a track.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartPose {
+    /// Payload start position [m, world].
+    pub position: [f64; 3],
+    /// Heading of the system at the start [deg] (rotates the hover configuration).
+    #[serde(default)]
+    pub yaw_deg: f64,
+}
+
+/// Gate defaults applied where a gate leaves a value out.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GateDefaults {
+    /// Opening `[width, height]` [m]. Default 1.5 × 1.5.
+    pub opening: [f64; 2],
+    /// Frame border width [m]. Default 0.25.
+    pub frame: f64,
+}
+
+impl Default for GateDefaults {
+    fn default() -> Self {
+        Self {
+            opening: [1.5, 1.5],
+            frame: 0.25,
+        }
+    }
+}
+
+/// One gate as written.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GateSpec {
+    /// Centre of the opening [m, world].
+    pub position: [f64; 3],
+    /// Passing direction as a yaw [deg]: `(cos yaw, sin yaw, 0)`; the gate is vertical.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yaw_deg: Option<f64>,
+    /// Full orientation (gate frame to world) as a unit quaternion `[w, x, y, z]`; its x axis is
+    /// the passing direction. Exclusive with `yaw_deg`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<[f64; 4]>,
+    /// Opening `[width, height]` [m]; default from `[defaults]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub opening: Option<[f64; 2]>,
+    /// Frame border width [m]; default from `[defaults]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<f64>,
+}
+
+/// A track as written in TOML.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackSpec {
+    /// Track name.
+    pub name: String,
+    /// Start pose.
+    pub start: StartPose,
+    /// Arena bounds (ground at `min.z`).
+    pub arena: ArenaConfig,
+    /// Gate defaults.
+    #[serde(default)]
+    pub defaults: GateDefaults,
+    /// Gates in passing order (at least one).
+    pub gates: Vec<GateSpec>,
+}
+
+/// A validated gate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gate {
+    /// Centre [m, world].
+    pub centre: DVec3,
+    /// Gate frame to world; column 0 is the passing direction.
+    pub rotation: DMat3,
+    /// Half width and half height of the opening [m].
+    pub half: [f64; 2],
+    /// Frame border width [m].
+    pub frame: f64,
+}
+
+/// What a segment did relative to a gate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Crossing {
+    /// The segment does not cross the gate's plane within its outer frame.
+    None,
+    /// Crossed inside the opening in the passing direction, at the given fraction of the segment.
+    Passed(f64),
+    /// Crossed inside the opening against the passing direction.
+    Reverse,
+    /// Crossed the frame border: a crash, at the given point [m, world].
+    Frame(DVec3),
+}
+
+impl Gate {
+    /// Passing direction (unit, world).
+    pub fn normal(&self) -> DVec3 {
+        self.rotation.col(0)
+    }
+
+    /// The four corners of the opening [m, world]: (+y, +z), (−y, +z), (−y, −z), (+y, −z) in the
+    /// gate frame.
+    pub fn corners(&self) -> [DVec3; 4] {
+        let y = self.rotation.col(1) * self.half[0];
+        let z = self.rotation.col(2) * self.half[1];
+        [self.centre + y + z, self.centre - y + z, self.centre - y - z, self.centre + y - z]
+    }
+
+    /// Classifies the straight segment `a → b` [m, world].
+    pub fn crossing(&self, a: DVec3, b: DVec3) -> Crossing {
+        let n = self.normal();
+        let da = n.dot(a - self.centre);
+        let db = n.dot(b - self.centre);
+        let forward = da < 0.0 && db >= 0.0;
+        let backward = da >= 0.0 && db < 0.0;
+        if !(forward || backward) {
+            return Crossing::None;
+        }
+        let t = da / (da - db);
+        let p = a + t * (b - a);
+        let local = self.rotation.transpose() * (p - self.centre);
+        let (y, z) = (local.y.abs(), local.z.abs());
+        if y <= self.half[0] && z <= self.half[1] {
+            if forward {
+                Crossing::Passed(t)
+            } else {
+                Crossing::Reverse
+            }
+        } else if y <= self.half[0] + self.frame && z <= self.half[1] + self.frame {
+            Crossing::Frame(p)
+        } else {
+            Crossing::None
+        }
+    }
+}
+
+/// A validated track.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    /// The spec it was built from.
+    pub spec: TrackSpec,
+    /// Gates in order.
+    pub gates: Vec<Gate>,
+}
+
+/// Built-in track names.
+pub const BUILTIN_TRACKS: [&str; 3] = ["circle", "figure8", "split_s"];
+
+/// TOML text of a built-in track.
+pub fn builtin_track_toml(name: &str) -> Option<&'static str> {
+    match name {
+        "circle" => Some(include_str!("../../../tracks/circle.toml")),
+        "figure8" => Some(include_str!("../../../tracks/figure8.toml")),
+        "split_s" => Some(include_str!("../../../tracks/split_s.toml")),
+        _ => None,
+    }
+}
+
+fn finite(field: &str, v: &[f64]) -> Result<(), TaskError> {
+    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+        return Err(TaskError::invalid(format!("{field}[{k}]"), "must be finite"));
+    }
+    Ok(())
+}
+
+fn inside(arena: &ArenaConfig, p: [f64; 3]) -> bool {
+    (0..3).all(|k| p[k] > arena.min[k] && p[k] < arena.max[k])
+}
+
+impl Track {
+    /// Validates a spec. Errors name the field (`gates[2].opening`, …).
+    pub fn new(spec: TrackSpec) -> Result<Self, TaskError> {
+        if spec.gates.is_empty() {
+            return Err(TaskError::invalid("gates", "a track needs at least one gate"));
+        }
+        for k in 0..3 {
+            let (lo, hi) = (spec.arena.min[k], spec.arena.max[k]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(TaskError::invalid(format!("arena.min[{k}]"), format!("need finite min < max, got {lo} and {hi}")));
+            }
+        }
+        finite("start.position", &spec.start.position)?;
+        finite("start.yaw_deg", &[spec.start.yaw_deg])?;
+        if !inside(&spec.arena, spec.start.position) {
+            return Err(TaskError::invalid("start.position", "is not inside the arena"));
+        }
+        let mut gates = Vec::with_capacity(spec.gates.len());
+        for (i, g) in spec.gates.iter().enumerate() {
+            let f = |n: &str| format!("gates[{i}].{n}");
+            finite(&f("position"), &g.position)?;
+            if !inside(&spec.arena, g.position) {
+                return Err(TaskError::invalid(f("position"), "is not inside the arena"));
+            }
+            let opening = g.opening.unwrap_or(spec.defaults.opening);
+            finite(&f("opening"), &opening)?;
+            if opening[0] <= 0.0 || opening[1] <= 0.0 {
+                return Err(TaskError::invalid(f("opening"), format!("width and height must be > 0, got {opening:?}")));
+            }
+            let frame = g.frame.unwrap_or(spec.defaults.frame);
+            if !(frame.is_finite() && frame >= 0.0) {
+                return Err(TaskError::invalid(f("frame"), format!("must be finite and ≥ 0, got {frame}")));
+            }
+            let rotation = match (g.yaw_deg, g.orientation) {
+                (Some(_), Some(_)) => return Err(TaskError::invalid(f("orientation"), "give either yaw_deg or orientation, not both")),
+                (None, None) => return Err(TaskError::invalid(f("yaw_deg"), "a gate needs yaw_deg or orientation")),
+                (Some(yaw), None) => {
+                    finite(&f("yaw_deg"), &[yaw])?;
+                    DMat3::from_rotation_z(yaw.to_radians())
+                }
+                (None, Some(q)) => {
+                    finite(&f("orientation"), &q)?;
+                    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    if (norm - 1.0).abs() > 1e-6 {
+                        return Err(TaskError::invalid(f("orientation"), format!("quaternion norm {norm} is not 1")));
+                    }
+                    DMat3::from_quat(DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize())
+                }
+            };
+            gates.push(Gate {
+                centre: DVec3::from_array(g.position),
+                rotation,
+                half: [0.5 * opening[0], 0.5 * opening[1]],
+                frame,
+            });
+        }
+        Ok(Self { spec, gates })
+    }
+
+    /// Parses and validates TOML text.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, TaskError> {
+        let spec: TrackSpec = toml::from_str(text).map_err(|e| TaskError::Parse {
+            source_name: source_name.to_string(),
+            message: e.to_string(),
+        })?;
+        Self::new(spec)
+    }
+
+    /// A built-in track name or a path to a track TOML file.
+    pub fn resolve(name_or_path: &str) -> Result<Self, TaskError> {
+        if let Some(text) = builtin_track_toml(name_or_path) {
+            return Self::from_toml_str(text, &format!("<builtin track {name_or_path}>"));
+        }
+        let text = std::fs::read_to_string(name_or_path).map_err(|source| TaskError::Io {
+            path: name_or_path.to_string(),
+            source,
+        })?;
+        Self::from_toml_str(&text, name_or_path)
+    }
+
+    /// Number of gates.
+    pub fn len(&self) -> usize {
+        self.gates.len()
+    }
+
+    /// Always false (a valid track has gates).
+    pub fn is_empty(&self) -> bool {
+        self.gates.is_empty()
+    }
+}
