@@ -1,0 +1,181 @@
+//! Race task: gate passing (incl. fast crossings), crashes, laps, observation layout, tracks.
+
+use glam::DVec3;
+use slung_dynamics::{State, StateRef};
+use slung_tasks::race::{gate_event, GateEvent};
+use slung_tasks::track::{Crossing, Track, BUILTIN_TRACKS};
+use slung_tasks::{EpisodeState, ResetMode, Rng, Task, Termination};
+
+fn split_s() -> Track {
+    Track::resolve("split_s").unwrap()
+}
+
+#[test]
+fn builtin_tracks_load_and_split_s_matches_the_reference_table() {
+    for name in BUILTIN_TRACKS {
+        let t = Track::resolve(name).unwrap();
+        assert!(!t.is_empty());
+    }
+    let t = split_s();
+    assert_eq!(t.len(), 7);
+    assert_eq!(t.gates[3].centre, DVec3::new(-4.5, -6.0, 3.5));
+    let n = t.gates[1].normal();
+    assert!((n - DVec3::new(20f64.to_radians().cos(), -20f64.to_radians().sin(), 0.0)).length() < 1e-12);
+    assert_eq!(t.gates[0].half, [0.75, 0.75]);
+}
+
+#[test]
+fn passing_requires_the_right_direction_and_the_opening() {
+    let t = split_s();
+    let g = &t.gates[0]; // at (-1.1, -1.6, 3.6), passing +x
+    let c = g.centre;
+    assert!(matches!(g.crossing(c - DVec3::X, c + DVec3::X), Crossing::Passed(t) if (t - 0.5).abs() < 1e-12));
+    assert_eq!(g.crossing(c + DVec3::X, c - DVec3::X), Crossing::Reverse);
+    // Inside the frame border (0.75 < |y| ≤ 1.0): a crash, at the crossing point.
+    let off = DVec3::new(0.0, 0.9, 0.0);
+    assert_eq!(g.crossing(c - DVec3::X + off, c + DVec3::X + off), Crossing::Frame(c + off));
+    // Outside the frame: nothing.
+    let far = DVec3::new(0.0, 1.5, 0.0);
+    assert_eq!(g.crossing(c - DVec3::X + far, c + DVec3::X + far), Crossing::None);
+    // Not reaching the plane: nothing.
+    assert_eq!(g.crossing(c - DVec3::X, c - 0.1 * DVec3::X), Crossing::None);
+}
+
+/// A crossing at 100 m/s within one 20 ms control step (2 m per step) is still detected: the
+/// test is on the segment, never on sampled positions.
+#[test]
+fn fast_crossing_within_one_control_step_is_detected() {
+    let t = split_s();
+    let c = t.gates[0].centre;
+    let a = c - DVec3::new(0.999, 0.0, 0.0);
+    let b = c + DVec3::new(1.001, 0.0, 0.0);
+    assert!(matches!(gate_event(&t, 0, a, b), GateEvent::Passed(_)));
+    // Through a non-target gate's opening: neither a pass nor a crash.
+    assert_eq!(gate_event(&t, 1, a, b), GateEvent::None);
+    // And through the task's step: a payload at 60 m/s right in front of gate 1.
+    let task = Task::builtin("race1").unwrap();
+    let model = task.model();
+    let mut s = State::hover(model, (c - DVec3::new(0.5, 0.0, 0.0)).to_array()).as_slice().to_vec();
+    s[3] = 60.0;
+    let mut ep = EpisodeState {
+        max_steps: 100,
+        ..EpisodeState::default()
+    };
+    let out = task.step(&mut s, &mut ep, &[0.0, 0.0, 0.0, -0.26], &mut task.scratch());
+    assert_eq!(ep.gates_passed, 1, "{out:?}");
+    assert_eq!(ep.next_gate, 1);
+    assert!(StateRef::new(&s, model.layout()).payload_position().x > c.x + 0.5);
+    assert!(out.reward > 0.9, "progress reward ≈ 1.2 m: {}", out.reward);
+}
+
+#[test]
+fn hitting_a_gate_frame_is_a_crash_with_impact_speed() {
+    let task = Task::builtin("race1").unwrap();
+    let c = task.track().unwrap().gates[0].centre;
+    let mut s = State::hover(task.model(), (c + DVec3::new(-0.1, 0.85, 0.0)).to_array()).as_slice().to_vec();
+    s[3] = 10.0;
+    let mut ep = EpisodeState {
+        max_steps: 100,
+        ..EpisodeState::default()
+    };
+    let out = task.step(&mut s, &mut ep, &[0.0, 0.0, 0.0, -0.26], &mut task.scratch());
+    match out.termination {
+        Some(Termination::Crash(cr)) => {
+            assert_eq!(cr.kind.name(), "gate");
+            assert!((cr.impact_speed - 10.0).abs() < 0.2);
+            assert!((cr.position.x - c.x).abs() < 1e-9);
+        }
+        other => panic!("expected a gate crash, got {other:?}"),
+    }
+}
+
+/// Gates must be passed in order; a lap is counted at the last gate; flying laps are timed
+/// gate 1 to gate 1. Driven by teleporting the payload through the gates in turn.
+#[test]
+fn laps_are_counted_in_order() {
+    let task = Task::builtin("race1").unwrap();
+    let track = task.track().unwrap().clone();
+    let model = task.model();
+    let mut ep = EpisodeState {
+        max_steps: 10_000,
+        ..EpisodeState::default()
+    };
+    let mut scratch = task.scratch();
+    let hover = (model.static_hover_thrusts()[0] / model.max_collective_thrust() * 2.0 - 1.0) as f32;
+    let mut through = |gate: usize, ep: &mut EpisodeState| {
+        let g = &track.gates[gate];
+        let mut s = State::hover(model, (g.centre - 0.3 * g.normal()).to_array()).as_slice().to_vec();
+        let v = 30.0 * g.normal();
+        s[3..6].copy_from_slice(&v.to_array());
+        task.step(&mut s, ep, &[0.0, 0.0, 0.0, hover], &mut scratch)
+    };
+    // Gate 2 first: not the target, nothing counted.
+    through(2, &mut ep);
+    assert_eq!((ep.gates_passed, ep.next_gate), (0, 0));
+    for lap in 1..=2u32 {
+        for k in 0..track.len() {
+            through(k, &mut ep);
+        }
+        assert_eq!(ep.laps, lap);
+        assert_eq!(ep.next_gate, 0);
+    }
+    assert_eq!(ep.gates_passed, 14);
+    assert!(ep.first_lap_time > 0.0);
+    assert_eq!(ep.flying_laps, 1);
+    // 7 steps of 20 ms between gate-1 passages.
+    assert!((ep.last_flying_lap - 7.0 * 0.02).abs() < 1e-9, "{}", ep.last_flying_lap);
+}
+
+#[test]
+fn race_observation_layout() {
+    for (name, n) in [("race1", 1), ("race3", 3)] {
+        let task = Task::builtin(name).unwrap();
+        assert_eq!(task.obs_dim(), 15 + 15 * n);
+        let mut s = vec![0.0; task.state_dim()];
+        let mut ep = EpisodeState::default();
+        task.reset(ResetMode::Eval, &mut Rng::new(0, 0), &mut s, &mut ep);
+        let mut obs = vec![0.0f32; task.obs_dim()];
+        task.observe(&s, &ep, &mut obs);
+        let v = StateRef::new(&s, task.model().layout());
+        let p = v.payload_position();
+        let corners = task.track().unwrap().gates[0].corners();
+        for k in 0..4 {
+            let d = corners[k] - p;
+            for j in 0..3 {
+                assert!((f64::from(obs[3 * k + j]) - d[j]).abs() < 1e-5);
+            }
+        }
+        let vel = v.payload_velocity();
+        assert!((f64::from(obs[12]) - vel.x).abs() < 1e-6);
+        for i in 0..n {
+            let o = &obs[15 + 15 * i..30 + 15 * i];
+            let q = v.link_direction(i);
+            assert!((f64::from(o[12]) - q.x).abs() < 1e-6 && (f64::from(o[14]) - q.z).abs() < 1e-6);
+            let r = v.quad_rotation(i);
+            assert!((f64::from(o[1]) - r.col(1)[0]).abs() < 1e-6, "row-major R");
+        }
+        // Eval starts: near the start position, nearly at rest.
+        let start = DVec3::from_array(task.track().unwrap().spec.start.position);
+        assert!((p - start).abs().max_element() <= 0.1 + 1e-12);
+        assert!(vel.length() <= 0.1 + 1e-12);
+        assert_eq!(task.max_episode_steps_for(ResetMode::Eval), 1600);
+    }
+}
+
+#[test]
+fn malformed_tracks_are_refused_naming_the_field() {
+    let base = slung_tasks::track::builtin_track_toml("split_s").unwrap();
+    let bad = |text: &str| Track::from_toml_str(text, "t").unwrap_err().to_string();
+    let no_gates: String = base.split("[[gates]]").next().unwrap().to_string() + "gates = []\n";
+    assert!(bad(&no_gates).contains("gates"), "{}", bad(&no_gates));
+    let zero = format!("{base}\n[[gates]]\nposition = [0.0, 0.0, 2.0]\nyaw_deg = 0.0\nopening = [0.0, 1.0]\n");
+    assert!(bad(&zero).contains("gates[7].opening"), "{}", bad(&zero));
+    let nan = base.replacen("position = [9.2, 6.6, 1.0]", "position = [nan, 6.6, 1.0]", 1);
+    assert!(bad(&nan).contains("gates[1].position"), "{}", bad(&nan));
+    let outside = base.replacen("position = [9.2, 6.6, 1.0]", "position = [99.0, 6.6, 1.0]", 1);
+    assert!(bad(&outside).contains("gates[1].position"));
+    let both = base.replacen("yaw_deg = -20.0", "yaw_deg = -20.0\norientation = [1.0, 0.0, 0.0, 0.0]", 1);
+    assert!(bad(&both).contains("gates[1].orientation"));
+    let unknown = base.replacen("yaw_deg = -20.0", "yaw = -20.0", 1);
+    assert!(bad(&unknown).contains("yaw"));
+}
