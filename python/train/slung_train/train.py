@@ -143,6 +143,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="run directory (default runs/<task>-<time>, or the checkpoint's directory on --resume)")
     p.add_argument("--resume", default=None, metavar="CKPT", help="continue from this checkpoint (weights, optimizer, normalizer, iteration)")
+    p.add_argument("--init-from", default=None, metavar="CKPT", help="warm start: load actor and critic (incl. normalizers) from a checkpoint of another task with the same sizes (progressive training: circle → figure8 → split_s); optimizer and iteration start fresh")
     p.add_argument("--threads", type=int, default=0, help="Rust env threads (0 = all cores)")
     p.add_argument("--torch-threads", type=int, default=None, help="torch intra-op threads (default: --threads, or all cores)")
     p.add_argument("--export", default=None, metavar="ONNX", help="where to export the final policy (default OUT/policy.onnx)")
@@ -166,6 +167,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     resume_infos = None
     resume_dict = None
+    if args.resume and args.init_from:
+        raise SystemExit("--resume and --init-from exclude each other")
+    init_infos = None
+    if args.init_from:
+        init_dict = torch.load(args.init_from, map_location="cpu", weights_only=False)
+        init_infos = (init_dict.get("infos") or {}).get(INFOS_KEY)
+        if init_infos is None:
+            raise SystemExit(f"{args.init_from}: not a slung_train checkpoint (no infos['{INFOS_KEY}'])")
     if args.resume:
         resume_dict = torch.load(args.resume, map_location="cpu", weights_only=False)
         resume_infos = (resume_dict.get("infos") or {}).get(INFOS_KEY)
@@ -199,7 +208,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"task {task} has obs/act sizes ({env.num_obs}, {env.num_actions}) but the checkpoint "
             f"was trained with ({resume_infos['obs_dim']}, {resume_infos['act_dim']})"
         )
+    if init_infos is not None and (init_infos["obs_dim"], init_infos["act_dim"]) != (env.num_obs, env.num_actions):
+        raise SystemExit(
+            f"task {task} has obs/act sizes ({env.num_obs}, {env.num_actions}) but {args.init_from} "
+            f"was trained with ({init_infos['obs_dim']}, {init_infos['act_dim']})"
+        )
     train_cfg = make_train_cfg(args)
+    if init_infos is not None:
+        train_cfg["actor"] = init_infos["train_cfg"]["actor"]
+        train_cfg["critic"] = init_infos["train_cfg"]["critic"]
     if resume_infos is not None:
         # The network shapes must be the checkpoint's.
         train_cfg["actor"] = resume_infos["train_cfg"]["actor"]
@@ -217,8 +234,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "train_command": command,
         "num_envs": env.num_envs,
         "seed": args.seed,
+        "init_from": args.init_from,
     }
     runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos)
+    if args.init_from:
+        runner.load(args.init_from, load_cfg={"actor": True, "critic": True}, map_location="cpu")
     if args.resume:
         runner.load(args.resume, map_location="cpu")
         # rsl-rl stores the last finished iteration; continue after it.
