@@ -149,7 +149,7 @@ fn non_finite_actions_terminate_and_time_limit_truncates() {
 /// 4.5 mm (hover3) at the default 2 substeps.
 #[test]
 fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
-    for name in ["hover1", "hover3"] {
+    for name in ["hover1", "hover3", "race1", "race3"] {
         let task = Task::builtin(name).unwrap();
         let model = task.model();
         let n = model.n();
