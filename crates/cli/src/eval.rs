@@ -256,7 +256,10 @@ struct BestMean {
 
 fn best_mean(v: &[f64]) -> BestMean {
     if v.is_empty() {
-        return BestMean { best: None, mean: None };
+        return BestMean {
+            best: None,
+            mean: None,
+        };
     }
     BestMean {
         best: Some(v.iter().copied().fold(f64::INFINITY, f64::min)),
@@ -304,7 +307,10 @@ struct RaceEvalOut {
 /// Race evaluation: laps, lap times, gates, crashes, from the track's start pose.
 fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let name = task.name().to_string();
-    let track_name = task.track().map(|t| t.spec.name.clone()).unwrap_or_default();
+    let track_name = task
+        .track()
+        .map(|t| t.spec.name.clone())
+        .unwrap_or_default();
     let n_quads = task.model().n();
     let dt = task.control_dt();
     let max_steps = task.max_episode_steps_for(ResetMode::Eval) as usize;
@@ -335,9 +341,16 @@ fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             }
             if let Some(f) = env.finished(e).copied() {
                 let (crashed, what, pos, speed) = match f.termination {
-                    Some(Termination::Crash(c)) => (true, Some(c.kind.name().to_string()), Some(c.position.to_array()), Some(c.impact_speed)),
+                    Some(Termination::Crash(c)) => (
+                        true,
+                        Some(c.kind.name().to_string()),
+                        Some(c.position.to_array()),
+                        Some(c.impact_speed),
+                    ),
                     Some(Termination::Diverged) => (false, Some("diverged".into()), None, None),
-                    Some(Termination::InvalidAction) => (false, Some("invalid_action".into()), None, None),
+                    Some(Termination::InvalidAction) => {
+                        (false, Some("invalid_action".into()), None, None)
+                    }
                     None => (false, None, None, None),
                 };
                 episodes[e] = Some(RaceEpisodeOut {
@@ -359,8 +372,14 @@ fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             }
         }
     }
-    let per: Vec<RaceEpisodeOut> = episodes.into_iter().map(|e| e.expect("every eval episode ends at the time limit")).collect();
-    let flying: Vec<f64> = per.iter().flat_map(|e| e.lap_times_s.iter().copied()).collect();
+    let per: Vec<RaceEpisodeOut> = episodes
+        .into_iter()
+        .map(|e| e.expect("every eval episode ends at the time limit"))
+        .collect();
+    let flying: Vec<f64> = per
+        .iter()
+        .flat_map(|e| e.lap_times_s.iter().copied())
+        .collect();
     let first: Vec<f64> = per.iter().filter_map(|e| e.first_lap_s).collect();
     let out = RaceEvalOut {
         task: name,
@@ -391,7 +410,9 @@ fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     );
     for e in &out.per_episode {
         let end = match (&e.termination, e.crash_position, e.impact_speed_mps) {
-            (Some(w), Some(p), Some(v)) => format!("{w} ({:.1},{:.1},{:.1}) {v:.1}m/s", p[0], p[1], p[2]),
+            (Some(w), Some(p), Some(v)) => {
+                format!("{w} ({:.1},{:.1},{:.1}) {v:.1}m/s", p[0], p[1], p[2])
+            }
             (Some(w), _, _) => w.clone(),
             _ => "time".into(),
         };

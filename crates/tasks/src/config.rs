@@ -485,7 +485,10 @@ impl TaskConfig {
         }
         if let Some(e) = s.eval_episode_seconds {
             if !(e.is_finite() && e >= s.control_dt) {
-                return Err(TaskError::invalid("sim.eval_episode_seconds", format!("must be ≥ control_dt, got {e}")));
+                return Err(TaskError::invalid(
+                    "sim.eval_episode_seconds",
+                    format!("must be ≥ control_dt, got {e}"),
+                ));
             }
         }
         for k in 0..3 {
@@ -533,27 +536,51 @@ impl TaskConfig {
             }
             TaskKindConfig::Race(r) => {
                 let st = &r.start;
-                for (n, v) in [("cone_deg", st.cone_deg), ("position_m", st.position_m), ("velocity_mps", st.velocity_mps), ("angle_deg", st.angle_deg)] {
+                for (n, v) in [
+                    ("cone_deg", st.cone_deg),
+                    ("position_m", st.position_m),
+                    ("velocity_mps", st.velocity_mps),
+                    ("angle_deg", st.angle_deg),
+                ] {
                     finite_nonneg(&format!("task.race.start.{n}"), v)?;
                 }
                 if st.cone_deg >= 80.0 {
-                    return Err(TaskError::invalid("task.race.start.cone_deg", "must be < 80"));
+                    return Err(TaskError::invalid(
+                        "task.race.start.cone_deg",
+                        "must be < 80",
+                    ));
                 }
                 let d = &r.distributed_init;
                 if !(0.0..=1.0).contains(&d.start_fraction) {
-                    return Err(TaskError::invalid("task.race.distributed_init.start_fraction", "must be in [0, 1]"));
+                    return Err(TaskError::invalid(
+                        "task.race.distributed_init.start_fraction",
+                        "must be in [0, 1]",
+                    ));
                 }
                 if d.states_per_segment == 0 || d.save_every == 0 {
-                    return Err(TaskError::invalid("task.race.distributed_init.states_per_segment", "states_per_segment and save_every must be ≥ 1"));
+                    return Err(TaskError::invalid(
+                        "task.race.distributed_init.states_per_segment",
+                        "states_per_segment and save_every must be ≥ 1",
+                    ));
                 }
                 let c = &r.curriculum;
                 if !(0.0..=1.0).contains(&c.initial) {
-                    return Err(TaskError::invalid("task.race.curriculum.initial", "must be in [0, 1]"));
+                    return Err(TaskError::invalid(
+                        "task.race.curriculum.initial",
+                        "must be in [0, 1]",
+                    ));
                 }
                 if c.ramp_steps == 0 {
-                    return Err(TaskError::invalid("task.race.curriculum.ramp_steps", "must be ≥ 1"));
+                    return Err(TaskError::invalid(
+                        "task.race.curriculum.ramp_steps",
+                        "must be ≥ 1",
+                    ));
                 }
-                for (n, v) in [("position_m", c.position_m), ("velocity_mps", c.velocity_mps), ("angle_deg", c.angle_deg)] {
+                for (n, v) in [
+                    ("position_m", c.position_m),
+                    ("velocity_mps", c.velocity_mps),
+                    ("angle_deg", c.angle_deg),
+                ] {
                     finite_nonneg(&format!("task.race.curriculum.{n}"), v)?;
                 }
                 finite_nonneg("task.race.proximity_m", r.proximity_m)?;

@@ -27,13 +27,13 @@ pub mod hover;
 pub mod race;
 mod rng;
 mod task;
-pub mod track;
 pub mod terms;
+pub mod track;
 
 pub use config::TaskConfig;
 pub use error::TaskError;
 pub use rng::Rng;
 pub use task::{
-    builtin_toml, EpisodeState, ResetContext, ResetMode, StepOutcome, Task, TaskScratch, Termination,
-    BUILTIN_NAMES,
+    builtin_toml, EpisodeState, ResetContext, ResetMode, StepOutcome, Task, TaskScratch,
+    Termination, BUILTIN_NAMES,
 };

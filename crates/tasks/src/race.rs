@@ -86,7 +86,8 @@ pub fn disturb(model: &Model, d: Disturbance, rng: &mut Rng, state: &mut [f64]) 
         state[lo..lo + 3].copy_from_slice(&q.to_array());
         state[lo + 3..lo + 6].copy_from_slice(&w.to_array());
         let qo = layout.quad(i);
-        let att = small_rotation(rng, d.angle_deg) * DQuat::from_xyzw(state[qo + 1], state[qo + 2], state[qo + 3], state[qo]);
+        let att = small_rotation(rng, d.angle_deg)
+            * DQuat::from_xyzw(state[qo + 1], state[qo + 2], state[qo + 3], state[qo]);
         let att = att.normalize();
         state[qo..qo + 4].copy_from_slice(&[att.w, att.x, att.y, att.z]);
     }
@@ -95,7 +96,8 @@ pub fn disturb(model: &Model, d: Disturbance, rng: &mut Rng, state: &mut [f64]) 
 /// The nominal start: payload at rest at the start position, quads in the hover configuration
 /// (cone `cone_deg` for n > 1), rotated to the start yaw.
 pub fn nominal_start(cfg: &RaceStartConfig, track: &Track, model: &Model, out: &mut [f64]) {
-    let (st, _) = State::symmetric_hover(model, track.spec.start.position, cfg.cone_deg.to_radians());
+    let (st, _) =
+        State::symmetric_hover(model, track.spec.start.position, cfg.cone_deg.to_radians());
     out.copy_from_slice(st.as_slice());
     let yaw = DQuat::from_rotation_z(track.spec.start.yaw_deg.to_radians());
     let layout = model.layout();
@@ -104,7 +106,8 @@ pub fn nominal_start(cfg: &RaceStartConfig, track: &Track, model: &Model, out: &
         let q = yaw * DVec3::new(out[lo], out[lo + 1], out[lo + 2]);
         out[lo..lo + 3].copy_from_slice(&q.to_array());
         let qo = layout.quad(i);
-        let att = (yaw * DQuat::from_xyzw(out[qo + 1], out[qo + 2], out[qo + 3], out[qo])).normalize();
+        let att =
+            (yaw * DQuat::from_xyzw(out[qo + 1], out[qo + 2], out[qo + 3], out[qo])).normalize();
         out[qo..qo + 4].copy_from_slice(&[att.w, att.x, att.y, att.z]);
     }
 }
@@ -136,7 +139,12 @@ pub fn gate_event(track: &Track, target: usize, a: DVec3, b: DVec3) -> GateEvent
 pub fn quad_gate_contacts(track: &Track, a: &[DVec3], b: &[DVec3]) -> u32 {
     a.iter()
         .zip(b)
-        .filter(|(a, b)| track.gates.iter().any(|g| matches!(g.crossing(**a, **b), Crossing::Frame(_))))
+        .filter(|(a, b)| {
+            track
+                .gates
+                .iter()
+                .any(|g| matches!(g.crossing(**a, **b), Crossing::Frame(_)))
+        })
         .count() as u32
 }
 

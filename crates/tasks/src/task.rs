@@ -14,7 +14,16 @@ use crate::track::Track;
 use crate::{hover, Rng, TaskError};
 
 /// Built-in task names.
-pub const BUILTIN_NAMES: [&str; 8] = ["hover1", "hover3", "race1", "race3", "race1_circle", "race3_circle", "race1_figure8", "race3_figure8"];
+pub const BUILTIN_NAMES: [&str; 8] = [
+    "hover1",
+    "hover3",
+    "race1",
+    "race3",
+    "race1_circle",
+    "race3_circle",
+    "race1_figure8",
+    "race3_figure8",
+];
 
 /// TOML text of a built-in task.
 pub fn builtin_toml(name: &str) -> Option<&'static str> {
@@ -178,10 +187,16 @@ impl Task {
         };
         config.validate()?;
         let model = Model::new(&config.system.spec()?)?;
-        let toml = toml::to_string(&config).map_err(|e| TaskError::invalid("config", e.to_string()))?;
+        let toml =
+            toml::to_string(&config).map_err(|e| TaskError::invalid("config", e.to_string()))?;
         let steps = |s: f64| (s / config.sim.control_dt).round().max(1.0) as u32;
         let max_steps = steps(config.sim.episode_seconds);
-        let eval_max_steps = steps(config.sim.eval_episode_seconds.unwrap_or(config.sim.episode_seconds));
+        let eval_max_steps = steps(
+            config
+                .sim
+                .eval_episode_seconds
+                .unwrap_or(config.sim.episode_seconds),
+        );
         Ok(Self {
             config,
             model,
@@ -327,7 +342,14 @@ impl Task {
     }
 
     /// Draws a start state, using the training strategies' context when the task enables them.
-    pub fn reset_with(&self, mode: ResetMode, rng: &mut Rng, state: &mut [f64], ep: &mut EpisodeState, ctx: &ResetContext<'_>) {
+    pub fn reset_with(
+        &self,
+        mode: ResetMode,
+        rng: &mut Rng,
+        state: &mut [f64],
+        ep: &mut EpisodeState,
+        ctx: &ResetContext<'_>,
+    ) {
         *ep = EpisodeState {
             max_steps: self.max_episode_steps_for(mode),
             ..EpisodeState::default()
@@ -358,7 +380,9 @@ impl Task {
                     });
                 }
                 let sd = self.state_dim();
-                let use_saved = mode == ResetMode::Train && rc.distributed_init.enabled && rng.unit() >= rc.distributed_init.start_fraction;
+                let use_saved = mode == ResetMode::Train
+                    && rc.distributed_init.enabled
+                    && rng.unit() >= rc.distributed_init.start_fraction;
                 match ctx.saved.filter(|(s, _)| use_saved && s.len() >= sd) {
                     Some((states, segment)) => {
                         let k = rng.below(states.len() / sd);
@@ -405,7 +429,13 @@ impl Task {
 
     /// Advances one env by one control step under `action` (length 4 n): maps it, integrates
     /// `substeps` dynamics steps (stopping at a crash), scores the result.
-    pub fn step(&self, state: &mut [f64], ep: &mut EpisodeState, action: &[f32], scratch: &mut TaskScratch) -> StepOutcome {
+    pub fn step(
+        &self,
+        state: &mut [f64],
+        ep: &mut EpisodeState,
+        action: &[f32],
+        scratch: &mut TaskScratch,
+    ) -> StepOutcome {
         ep.steps += 1;
         let truncated = ep.steps >= ep.max_steps;
         if action.iter().any(|a| !a.is_finite()) {
@@ -435,7 +465,13 @@ impl Task {
         let mut termination = None;
         for sub in 0..sim.substeps {
             let a = StateRef::new(state, layout).payload_position();
-            sim.integrator.step(&self.model, state, &Input::rates(&scratch.input), h, &mut scratch.dynamics);
+            sim.integrator.step(
+                &self.model,
+                state,
+                &Input::rates(&scratch.input),
+                h,
+                &mut scratch.dynamics,
+            );
             let s = StateRef::new(state, layout);
             if terms::diverged(&self.model, &s) {
                 termination = Some(Termination::Diverged);
@@ -494,7 +530,11 @@ impl Task {
         }
         let reward = match termination {
             Some(Termination::Diverged) => 0.0,
-            Some(Termination::Crash(c)) => bonus - (self.config.reward.crash_per_mps * c.impact_speed + self.config.reward.crash_base),
+            Some(Termination::Crash(c)) => {
+                bonus
+                    - (self.config.reward.crash_per_mps * c.impact_speed
+                        + self.config.reward.crash_base)
+            }
             _ => match &self.kind {
                 Kind::Hover(hc) => {
                     let t = hover::reward_terms(hc, &self.model, &s);
@@ -509,13 +549,21 @@ impl Task {
                     for i in 0..self.model.n() {
                         scratch.quads_after[i] = s.quad_position(&self.model, i);
                     }
-                    ep.quad_gate_contacts += race::quad_gate_contacts(track, &scratch.quads_before, &scratch.quads_after);
+                    ep.quad_gate_contacts += race::quad_gate_contacts(
+                        track,
+                        &scratch.quads_before,
+                        &scratch.quads_after,
+                    );
                     if race::quads_too_close(&self.model, &s, rc.proximity_m) {
                         ep.proximity_events += 1;
                     }
                     ep.term_sums[0] += progress;
-                    let rates = (0..self.model.n()).map(|i| s.quad_angular_velocity(i).length()).sum::<f64>() / self.model.n() as f64;
-                    self.config.reward.progress * progress + bonus - self.config.reward.body_rate_penalty * rates
+                    let rates = (0..self.model.n())
+                        .map(|i| s.quad_angular_velocity(i).length())
+                        .sum::<f64>()
+                        / self.model.n() as f64;
+                    self.config.reward.progress * progress + bonus
+                        - self.config.reward.body_rate_penalty * rates
                 }
             },
         };

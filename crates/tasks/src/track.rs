@@ -118,7 +118,12 @@ impl Gate {
     pub fn corners(&self) -> [DVec3; 4] {
         let y = self.rotation.col(1) * self.half[0];
         let z = self.rotation.col(2) * self.half[1];
-        [self.centre + y + z, self.centre - y + z, self.centre - y - z, self.centre + y - z]
+        [
+            self.centre + y + z,
+            self.centre - y + z,
+            self.centre - y - z,
+            self.centre + y - z,
+        ]
     }
 
     /// Classifies the straight segment `a → b` [m, world].
@@ -173,7 +178,10 @@ pub fn builtin_track_toml(name: &str) -> Option<&'static str> {
 
 fn finite(field: &str, v: &[f64]) -> Result<(), TaskError> {
     if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-        return Err(TaskError::invalid(format!("{field}[{k}]"), "must be finite"));
+        return Err(TaskError::invalid(
+            format!("{field}[{k}]"),
+            "must be finite",
+        ));
     }
     Ok(())
 }
@@ -186,18 +194,27 @@ impl Track {
     /// Validates a spec. Errors name the field (`gates[2].opening`, …).
     pub fn new(spec: TrackSpec) -> Result<Self, TaskError> {
         if spec.gates.is_empty() {
-            return Err(TaskError::invalid("gates", "a track needs at least one gate"));
+            return Err(TaskError::invalid(
+                "gates",
+                "a track needs at least one gate",
+            ));
         }
         for k in 0..3 {
             let (lo, hi) = (spec.arena.min[k], spec.arena.max[k]);
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(TaskError::invalid(format!("arena.min[{k}]"), format!("need finite min < max, got {lo} and {hi}")));
+                return Err(TaskError::invalid(
+                    format!("arena.min[{k}]"),
+                    format!("need finite min < max, got {lo} and {hi}"),
+                ));
             }
         }
         finite("start.position", &spec.start.position)?;
         finite("start.yaw_deg", &[spec.start.yaw_deg])?;
         if !inside(&spec.arena, spec.start.position) {
-            return Err(TaskError::invalid("start.position", "is not inside the arena"));
+            return Err(TaskError::invalid(
+                "start.position",
+                "is not inside the arena",
+            ));
         }
         let mut gates = Vec::with_capacity(spec.gates.len());
         for (i, g) in spec.gates.iter().enumerate() {
@@ -209,15 +226,31 @@ impl Track {
             let opening = g.opening.unwrap_or(spec.defaults.opening);
             finite(&f("opening"), &opening)?;
             if opening[0] <= 0.0 || opening[1] <= 0.0 {
-                return Err(TaskError::invalid(f("opening"), format!("width and height must be > 0, got {opening:?}")));
+                return Err(TaskError::invalid(
+                    f("opening"),
+                    format!("width and height must be > 0, got {opening:?}"),
+                ));
             }
             let frame = g.frame.unwrap_or(spec.defaults.frame);
             if !(frame.is_finite() && frame >= 0.0) {
-                return Err(TaskError::invalid(f("frame"), format!("must be finite and ≥ 0, got {frame}")));
+                return Err(TaskError::invalid(
+                    f("frame"),
+                    format!("must be finite and ≥ 0, got {frame}"),
+                ));
             }
             let rotation = match (g.yaw_deg, g.orientation) {
-                (Some(_), Some(_)) => return Err(TaskError::invalid(f("orientation"), "give either yaw_deg or orientation, not both")),
-                (None, None) => return Err(TaskError::invalid(f("yaw_deg"), "a gate needs yaw_deg or orientation")),
+                (Some(_), Some(_)) => {
+                    return Err(TaskError::invalid(
+                        f("orientation"),
+                        "give either yaw_deg or orientation, not both",
+                    ))
+                }
+                (None, None) => {
+                    return Err(TaskError::invalid(
+                        f("yaw_deg"),
+                        "a gate needs yaw_deg or orientation",
+                    ))
+                }
                 (Some(yaw), None) => {
                     finite(&f("yaw_deg"), &[yaw])?;
                     DMat3::from_rotation_z(yaw.to_radians())
@@ -226,7 +259,10 @@ impl Track {
                     finite(&f("orientation"), &q)?;
                     let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
                     if (norm - 1.0).abs() > 1e-6 {
-                        return Err(TaskError::invalid(f("orientation"), format!("quaternion norm {norm} is not 1")));
+                        return Err(TaskError::invalid(
+                            f("orientation"),
+                            format!("quaternion norm {norm} is not 1"),
+                        ));
                     }
                     DMat3::from_quat(DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize())
                 }

@@ -84,7 +84,9 @@ fn reward_is_largest_at_rest_on_the_goal_and_crashes_are_penalized_by_impact_spe
     let model = task.model();
     let w = task.config().reward;
     let state = State::hover(model, [0.0, 0.0, 5.0]);
-    let hc = slung_tasks::config::HoverConfig { goal: [0.0, 0.0, 5.0] };
+    let hc = slung_tasks::config::HoverConfig {
+        goal: [0.0, 0.0, 5.0],
+    };
     let terms = slung_tasks::hover::reward_terms(&hc, model, &state.view());
     assert!(terms.iter().all(|t| (t - 1.0).abs() < 1e-12), "{terms:?}");
     let _ = w;

@@ -20,7 +20,9 @@ fn builtin_tracks_load_and_split_s_matches_the_reference_table() {
     assert_eq!(t.len(), 7);
     assert_eq!(t.gates[3].centre, DVec3::new(-4.5, -6.0, 3.5));
     let n = t.gates[1].normal();
-    assert!((n - DVec3::new(20f64.to_radians().cos(), -20f64.to_radians().sin(), 0.0)).length() < 1e-12);
+    assert!(
+        (n - DVec3::new(20f64.to_radians().cos(), -20f64.to_radians().sin(), 0.0)).length() < 1e-12
+    );
     assert_eq!(t.gates[0].half, [0.75, 0.75]);
 }
 
@@ -29,14 +31,22 @@ fn passing_requires_the_right_direction_and_the_opening() {
     let t = split_s();
     let g = &t.gates[0]; // at (-1.1, -1.6, 3.6), passing +x
     let c = g.centre;
-    assert!(matches!(g.crossing(c - DVec3::X, c + DVec3::X), Crossing::Passed(t) if (t - 0.5).abs() < 1e-12));
+    assert!(
+        matches!(g.crossing(c - DVec3::X, c + DVec3::X), Crossing::Passed(t) if (t - 0.5).abs() < 1e-12)
+    );
     assert_eq!(g.crossing(c + DVec3::X, c - DVec3::X), Crossing::Reverse);
     // Inside the frame border (0.75 < |y| ≤ 1.0): a crash, at the crossing point.
     let off = DVec3::new(0.0, 0.9, 0.0);
-    assert_eq!(g.crossing(c - DVec3::X + off, c + DVec3::X + off), Crossing::Frame(c + off));
+    assert_eq!(
+        g.crossing(c - DVec3::X + off, c + DVec3::X + off),
+        Crossing::Frame(c + off)
+    );
     // Outside the frame: nothing.
     let far = DVec3::new(0.0, 1.5, 0.0);
-    assert_eq!(g.crossing(c - DVec3::X + far, c + DVec3::X + far), Crossing::None);
+    assert_eq!(
+        g.crossing(c - DVec3::X + far, c + DVec3::X + far),
+        Crossing::None
+    );
     // Not reaching the plane: nothing.
     assert_eq!(g.crossing(c - DVec3::X, c - 0.1 * DVec3::X), Crossing::None);
 }
@@ -55,13 +65,20 @@ fn fast_crossing_within_one_control_step_is_detected() {
     // And through the task's step: a payload at 60 m/s right in front of gate 1.
     let task = Task::builtin("race1").unwrap();
     let model = task.model();
-    let mut s = State::hover(model, (c - DVec3::new(0.5, 0.0, 0.0)).to_array()).as_slice().to_vec();
+    let mut s = State::hover(model, (c - DVec3::new(0.5, 0.0, 0.0)).to_array())
+        .as_slice()
+        .to_vec();
     s[3] = 60.0;
     let mut ep = EpisodeState {
         max_steps: 100,
         ..EpisodeState::default()
     };
-    let out = task.step(&mut s, &mut ep, &[0.0, 0.0, 0.0, -0.26], &mut task.scratch());
+    let out = task.step(
+        &mut s,
+        &mut ep,
+        &[0.0, 0.0, 0.0, -0.26],
+        &mut task.scratch(),
+    );
     assert_eq!(ep.gates_passed, 1, "{out:?}");
     assert_eq!(ep.next_gate, 1);
     assert!(StateRef::new(&s, model.layout()).payload_position().x > c.x + 0.5);
@@ -72,13 +89,20 @@ fn fast_crossing_within_one_control_step_is_detected() {
 fn hitting_a_gate_frame_is_a_crash_with_impact_speed() {
     let task = Task::builtin("race1").unwrap();
     let c = task.track().unwrap().gates[0].centre;
-    let mut s = State::hover(task.model(), (c + DVec3::new(-0.1, 0.85, 0.0)).to_array()).as_slice().to_vec();
+    let mut s = State::hover(task.model(), (c + DVec3::new(-0.1, 0.85, 0.0)).to_array())
+        .as_slice()
+        .to_vec();
     s[3] = 10.0;
     let mut ep = EpisodeState {
         max_steps: 100,
         ..EpisodeState::default()
     };
-    let out = task.step(&mut s, &mut ep, &[0.0, 0.0, 0.0, -0.26], &mut task.scratch());
+    let out = task.step(
+        &mut s,
+        &mut ep,
+        &[0.0, 0.0, 0.0, -0.26],
+        &mut task.scratch(),
+    );
     match out.termination {
         Some(Termination::Crash(cr)) => {
             assert_eq!(cr.kind.name(), "gate");
@@ -101,10 +125,13 @@ fn laps_are_counted_in_order() {
         ..EpisodeState::default()
     };
     let mut scratch = task.scratch();
-    let hover = (model.static_hover_thrusts()[0] / model.max_collective_thrust() * 2.0 - 1.0) as f32;
+    let hover =
+        (model.static_hover_thrusts()[0] / model.max_collective_thrust() * 2.0 - 1.0) as f32;
     let mut through = |gate: usize, ep: &mut EpisodeState| {
         let g = &track.gates[gate];
-        let mut s = State::hover(model, (g.centre - 0.3 * g.normal()).to_array()).as_slice().to_vec();
+        let mut s = State::hover(model, (g.centre - 0.3 * g.normal()).to_array())
+            .as_slice()
+            .to_vec();
         let v = 30.0 * g.normal();
         s[3..6].copy_from_slice(&v.to_array());
         task.step(&mut s, ep, &[0.0, 0.0, 0.0, hover], &mut scratch)
@@ -123,7 +150,11 @@ fn laps_are_counted_in_order() {
     assert!(ep.first_lap_time > 0.0);
     assert_eq!(ep.flying_laps, 1);
     // 7 steps of 20 ms between gate-1 passages.
-    assert!((ep.last_flying_lap - 7.0 * 0.02).abs() < 1e-9, "{}", ep.last_flying_lap);
+    assert!(
+        (ep.last_flying_lap - 7.0 * 0.02).abs() < 1e-9,
+        "{}",
+        ep.last_flying_lap
+    );
 }
 
 #[test]
@@ -168,13 +199,27 @@ fn malformed_tracks_are_refused_naming_the_field() {
     let bad = |text: &str| Track::from_toml_str(text, "t").unwrap_err().to_string();
     let no_gates: String = base.split("[[gates]]").next().unwrap().to_string() + "gates = []\n";
     assert!(bad(&no_gates).contains("gates"), "{}", bad(&no_gates));
-    let zero = format!("{base}\n[[gates]]\nposition = [0.0, 0.0, 2.0]\nyaw_deg = 0.0\nopening = [0.0, 1.0]\n");
+    let zero = format!(
+        "{base}\n[[gates]]\nposition = [0.0, 0.0, 2.0]\nyaw_deg = 0.0\nopening = [0.0, 1.0]\n"
+    );
     assert!(bad(&zero).contains("gates[7].opening"), "{}", bad(&zero));
-    let nan = base.replacen("position = [9.2, 6.6, 1.0]", "position = [nan, 6.6, 1.0]", 1);
+    let nan = base.replacen(
+        "position = [9.2, 6.6, 1.0]",
+        "position = [nan, 6.6, 1.0]",
+        1,
+    );
     assert!(bad(&nan).contains("gates[1].position"), "{}", bad(&nan));
-    let outside = base.replacen("position = [9.2, 6.6, 1.0]", "position = [99.0, 6.6, 1.0]", 1);
+    let outside = base.replacen(
+        "position = [9.2, 6.6, 1.0]",
+        "position = [99.0, 6.6, 1.0]",
+        1,
+    );
     assert!(bad(&outside).contains("gates[1].position"));
-    let both = base.replacen("yaw_deg = -20.0", "yaw_deg = -20.0\norientation = [1.0, 0.0, 0.0, 0.0]", 1);
+    let both = base.replacen(
+        "yaw_deg = -20.0",
+        "yaw_deg = -20.0\norientation = [1.0, 0.0, 0.0, 0.0]",
+        1,
+    );
     assert!(bad(&both).contains("gates[1].orientation"));
     let unknown = base.replacen("yaw_deg = -20.0", "yaw = -20.0", 1);
     assert!(bad(&unknown).contains("yaw"));

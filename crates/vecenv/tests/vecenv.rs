@@ -134,3 +134,75 @@ fn eval_mode_freezes_finished_envs() {
     e.reset();
     assert!(e.is_active(0));
 }
+
+/// Race training with distributed initialization and the curriculum on: still bit-identical
+/// across thread counts (the segment pool is updated in env order after each step).
+#[test]
+fn race_training_strategies_are_deterministic_across_thread_counts() {
+    let mut a = env("race3", 64, 5, 1);
+    let mut b = env("race3", 64, 5, 2);
+    let mut rng = Rng::new(3, 3);
+    for _ in 0..200 {
+        // Mostly hover thrust with noise: some envs live long enough to save states, some crash.
+        let act: Vec<f32> = (0..64 * 12)
+            .map(|k| {
+                if k % 4 == 3 {
+                    -0.2 + 0.3 * rng.uniform(-1.0, 1.0) as f32
+                } else {
+                    0.3 * rng.uniform(-1.0, 1.0) as f32
+                }
+            })
+            .collect();
+        a.step(&act).unwrap();
+        b.step(&act).unwrap();
+        assert_eq!(a.observations(), b.observations());
+        assert_eq!(a.rewards(), b.rewards());
+    }
+    assert_eq!(a.states(), b.states());
+}
+
+/// The curriculum level rises linearly with steps taken and saturates at 1; distributed
+/// initialization restarts some envs away from the start pose once states are saved.
+#[test]
+fn curriculum_rises_and_distributed_init_restarts_mid_track() {
+    let task = Task::builtin("race1").unwrap();
+    let ramp = task.race_config().unwrap().curriculum.ramp_steps;
+    let mut e = VecEnv::new(
+        task,
+        VecEnvConfig {
+            num_envs: 50,
+            seed: 1,
+            threads: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(e.curriculum_level(), 0.0);
+    e.set_steps_taken(ramp / 2);
+    assert!((e.curriculum_level() - 0.5).abs() < 1e-12);
+    e.set_steps_taken(10 * ramp);
+    assert_eq!(e.curriculum_level(), 1.0);
+    e.set_steps_taken(0);
+    // Fly the payload toward gate 1 with a crude open-loop action so states get saved, then
+    // let envs crash; count resets that did not start at the start pose.
+    let mut rng = Rng::new(0, 0);
+    let mut mid_track = 0;
+    for _ in 0..600 {
+        let act: Vec<f32> = (0..50 * 4)
+            .map(|k| {
+                if k % 4 == 3 {
+                    0.2 * rng.uniform(-1.0, 1.0) as f32 - 0.1
+                } else {
+                    0.4 * rng.uniform(-1.0, 1.0) as f32
+                }
+            })
+            .collect();
+        e.step(&act).unwrap();
+        for i in 0..50 {
+            if e.episode_lengths()[i] == 0 && !e.episode(i).from_start {
+                mid_track += 1;
+            }
+        }
+    }
+    assert!(mid_track > 0, "some resets must come from saved states");
+}
