@@ -51,6 +51,8 @@ struct EpisodeOut {
     impact_speed_mps: Option<f64>,
     duration_s: f64,
     final_position_error_m: Option<f64>,
+    /// Mean payload offset from the goal over the last second [m, world].
+    final_offset_m: Option<[f64; 3]>,
     final_speed_mps: Option<f64>,
     episode_return: f64,
 }
@@ -137,6 +139,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let model = env.task().model().clone();
     let mut actions = vec![0.0f32; n * env.act_dim()];
     let mut dist_sum = vec![0.0; n];
+    let mut offset_sum = vec![glam::DVec3::ZERO; n];
     let mut speed_sum = vec![0.0; n];
     let mut window_steps = vec![0usize; n];
     let mut episodes: Vec<Option<EpisodeOut>> = vec![None; n];
@@ -150,6 +153,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             if !terminated && step + window >= max_steps {
                 let s = slung_dynamics::StateRef::new(env.state(e), model.layout());
                 dist_sum[e] += (s.payload_position() - goal).length();
+                offset_sum[e] += s.payload_position() - goal;
                 speed_sum[e] += s.payload_velocity().length();
                 window_steps[e] += 1;
             }
@@ -176,6 +180,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
                     impact_speed_mps: speed,
                     duration_s: f64::from(f.steps) * dt,
                     final_position_error_m: full.then(|| dist_sum[e] / window as f64),
+                    final_offset_m: full.then(|| (offset_sum[e] / window as f64).to_array()),
                     final_speed_mps: full.then(|| speed_sum[e] / window as f64),
                     episode_return: f.ret,
                 });

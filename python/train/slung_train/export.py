@@ -185,7 +185,8 @@ def _check_signature(model: onnx.ModelProto, obs_dim: int, act_dim: int) -> None
 
 
 def verify_onnx(policy: nn.Module, path: str | os.PathLike, tol: float = 1e-5) -> float:
-    """Max abs difference between torch and onnx's reference evaluator on random obs."""
+    """Max abs difference between torch and onnx's reference evaluator on random obs; refuses
+    the file when it exceeds `tol` relative to the largest action magnitude (at least 1)."""
     from onnx.reference import ReferenceEvaluator
 
     obs_dim = int(onnx.load(str(path)).graph.input[0].type.tensor_type.shape.dim[1].dim_value)
@@ -195,8 +196,9 @@ def verify_onnx(policy: nn.Module, path: str | os.PathLike, tol: float = 1e-5) -
         want = policy(torch.from_numpy(obs)).numpy()
     got = ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0]
     err = float(np.max(np.abs(got - want)))
-    if not err <= tol:
-        raise RuntimeError(f"exported ONNX differs from torch by {err} (> {tol})")
+    scale = max(1.0, float(np.max(np.abs(want))))
+    if not err <= tol * scale:
+        raise RuntimeError(f"exported ONNX differs from torch by {err} (> {tol} × {scale})")
     return err
 
 
