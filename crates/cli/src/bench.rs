@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
 use serde::Serialize;
-use slung_dynamics::{derivative, presets, Input, Integrator, Model, Scratch, State};
+use slung_dynamics::{derivative, presets, Input, Integrator, Scratch};
 use slung_tasks::{ResetMode, Rng, Task};
 use slung_vecenv::{VecEnv, VecEnvConfig};
 
@@ -90,10 +90,7 @@ fn dynamics(args: DynArgs) -> Result<()> {
         "n", "ns/eval", "evals/s", "ns/RK4 step"
     );
     for n in [1usize, 3, 6, 12] {
-        let lengths: Vec<f64> = (0..n).map(|i| 0.5 + 0.1 * i as f64).collect();
-        let model = Model::new(&presets::seed_system(&lengths))?;
-        let (state, thrust) = State::symmetric_hover(&model, [0.0, 0.0, 5.0], 0.4);
-        let values = Input::pack(&thrust, &vec![[0.1, -0.2, 0.05]; n]);
+        let (model, state, values) = presets::benchmark_case(n);
         let input = Input::rates(&values);
         let mut scratch = Scratch::new(&model);
         let mut out = vec![0.0; state.as_slice().len()];

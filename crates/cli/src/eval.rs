@@ -54,6 +54,8 @@ struct EpisodeOut {
     /// Mean payload offset from the goal over the last second [m, world].
     final_offset_m: Option<[f64; 3]>,
     final_speed_mps: Option<f64>,
+    /// Mean quad body-rate norm over the last second, averaged over quads [rad/s].
+    final_body_rate_radps: Option<f64>,
     episode_return: f64,
 }
 
@@ -69,6 +71,50 @@ struct EvalOut {
     seed: u64,
     episode_seconds: f64,
     per_episode: Vec<EpisodeOut>,
+}
+
+/// How an episode ended, for reports.
+struct EndInfo {
+    crashed: bool,
+    what: Option<String>,
+    pos: Option<[f64; 3]>,
+    speed: Option<f64>,
+}
+
+impl EndInfo {
+    fn of(t: Option<Termination>) -> Self {
+        let (crashed, what, pos, speed) = match t {
+            Some(Termination::Crash(c)) => (
+                true,
+                Some(c.kind.name().to_string()),
+                Some(c.position.to_array()),
+                Some(c.impact_speed),
+            ),
+            Some(Termination::Diverged) => (false, Some("diverged".into()), None, None),
+            Some(Termination::InvalidAction) => (false, Some("invalid_action".into()), None, None),
+            None => (false, None, None, None),
+        };
+        Self {
+            crashed,
+            what,
+            pos,
+            speed,
+        }
+    }
+}
+
+/// Eval envs: one per episode, eval start distribution, frozen when finished.
+fn eval_env(task: Task, args: &EvalArgs) -> Result<VecEnv> {
+    Ok(VecEnv::new(
+        task,
+        VecEnvConfig {
+            num_envs: args.episodes,
+            seed: args.seed,
+            threads: args.threads,
+            mode: ResetMode::Eval,
+            auto_reset: false,
+        },
+    )?)
 }
 
 fn mean_max(v: &[f64]) -> MeanMax {
@@ -126,20 +172,12 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let max_steps = task.max_episode_steps_for(ResetMode::Eval) as usize;
     let window = ((1.0 / dt).round() as usize).clamp(1, max_steps);
     let n = args.episodes;
-    let mut env = VecEnv::new(
-        task,
-        VecEnvConfig {
-            num_envs: n,
-            seed: args.seed,
-            threads: args.threads,
-            mode: ResetMode::Eval,
-            auto_reset: false,
-        },
-    )?;
+    let mut env = eval_env(task, &args)?;
     let model = env.task().model().clone();
     let mut actions = vec![0.0f32; n * env.act_dim()];
     let mut dist_sum = vec![0.0; n];
     let mut offset_sum = vec![glam::DVec3::ZERO; n];
+    let mut rate_sum = vec![0.0; n];
     let mut speed_sum = vec![0.0; n];
     let mut window_steps = vec![0usize; n];
     let mut episodes: Vec<Option<EpisodeOut>> = vec![None; n];
@@ -154,23 +192,20 @@ pub fn run(args: EvalArgs) -> Result<()> {
                 let s = slung_dynamics::StateRef::new(env.state(e), model.layout());
                 dist_sum[e] += (s.payload_position() - goal).length();
                 offset_sum[e] += s.payload_position() - goal;
+                rate_sum[e] += (0..n_quads)
+                    .map(|i| s.quad_angular_velocity(i).length())
+                    .sum::<f64>()
+                    / n_quads as f64;
                 speed_sum[e] += s.payload_velocity().length();
                 window_steps[e] += 1;
             }
             if let Some(f) = fin {
-                let (crashed, what, pos, speed) = match f.termination {
-                    Some(Termination::Crash(c)) => (
-                        true,
-                        Some(c.kind.name().to_string()),
-                        Some(c.position.to_array()),
-                        Some(c.impact_speed),
-                    ),
-                    Some(Termination::Diverged) => (false, Some("diverged".into()), None, None),
-                    Some(Termination::InvalidAction) => {
-                        (false, Some("invalid_action".into()), None, None)
-                    }
-                    None => (false, None, None, None),
-                };
+                let EndInfo {
+                    crashed,
+                    what,
+                    pos,
+                    speed,
+                } = EndInfo::of(f.termination);
                 let full = window_steps[e] == window;
                 episodes[e] = Some(EpisodeOut {
                     episode: e,
@@ -181,6 +216,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
                     duration_s: f64::from(f.steps) * dt,
                     final_position_error_m: full.then(|| dist_sum[e] / window as f64),
                     final_offset_m: full.then(|| (offset_sum[e] / window as f64).to_array()),
+                    final_body_rate_radps: full.then(|| rate_sum[e] / window as f64),
                     final_speed_mps: full.then(|| speed_sum[e] / window as f64),
                     episode_return: f.ret,
                 });
@@ -320,16 +356,7 @@ fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let dt = task.control_dt();
     let max_steps = task.max_episode_steps_for(ResetMode::Eval) as usize;
     let n = args.episodes;
-    let mut env = VecEnv::new(
-        task,
-        VecEnvConfig {
-            num_envs: n,
-            seed: args.seed,
-            threads: args.threads,
-            mode: ResetMode::Eval,
-            auto_reset: false,
-        },
-    )?;
+    let mut env = eval_env(task, args)?;
     let mut actions = vec![0.0f32; n * env.act_dim()];
     let mut lap_times: Vec<Vec<f64>> = vec![Vec::new(); n];
     let mut seen_flying = vec![0u32; n];
@@ -345,19 +372,12 @@ fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
                 seen_flying[e] = ep.flying_laps;
             }
             if let Some(f) = env.finished(e).copied() {
-                let (crashed, what, pos, speed) = match f.termination {
-                    Some(Termination::Crash(c)) => (
-                        true,
-                        Some(c.kind.name().to_string()),
-                        Some(c.position.to_array()),
-                        Some(c.impact_speed),
-                    ),
-                    Some(Termination::Diverged) => (false, Some("diverged".into()), None, None),
-                    Some(Termination::InvalidAction) => {
-                        (false, Some("invalid_action".into()), None, None)
-                    }
-                    None => (false, None, None, None),
-                };
+                let EndInfo {
+                    crashed,
+                    what,
+                    pos,
+                    speed,
+                } = EndInfo::of(f.termination);
                 episodes[e] = Some(RaceEpisodeOut {
                     episode: e,
                     laps: ep.laps,

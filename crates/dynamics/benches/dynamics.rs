@@ -1,15 +1,12 @@
 //! ns per dynamics evaluation and per RK4 step, n = 1, 3, 6, 12, f64.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use slung_dynamics::{derivative, presets, Input, Integrator, Model, Scratch, State};
+use slung_dynamics::{derivative, presets, Input, Integrator, Scratch};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("dynamics");
     for n in [1usize, 3, 6, 12] {
-        let lengths: Vec<f64> = (0..n).map(|i| 0.5 + 0.1 * i as f64).collect();
-        let model = Model::new(&presets::seed_system(&lengths)).unwrap();
-        let (state, thrust) = State::symmetric_hover(&model, [0.0, 0.0, 5.0], 0.4);
-        let values = Input::pack(&thrust, &vec![[0.1, -0.2, 0.05]; n]);
+        let (model, state, values) = presets::benchmark_case(n);
         let input = Input::rates(&values);
         let mut scratch = Scratch::new(&model);
         let mut out = vec![0.0; state.as_slice().len()];

@@ -66,3 +66,15 @@ pub fn by_name(name: &str) -> Result<SystemSpec, DynamicsError> {
         other => Err(DynamicsError::UnknownPreset(other.to_string())),
     }
 }
+
+/// The benchmark case used by `cargo bench` and `slung bench dynamics`: n seed quadrotors with
+/// link lengths 0.5 + 0.1 i m in a 0.4 rad symmetric cone hover at [0, 0, 5] m, and a `rates`
+/// input (the hover thrusts and small body-rate commands) — the learning env's hot path.
+/// Returns the model, the state and the flat input values.
+pub fn benchmark_case(n: usize) -> (crate::Model, crate::State, Vec<f64>) {
+    let lengths: Vec<f64> = (0..n).map(|i| 0.5 + 0.1 * i as f64).collect();
+    let model = crate::Model::new(&seed_system(&lengths)).expect("seed systems are valid");
+    let (state, thrust) = crate::State::symmetric_hover(&model, [0.0, 0.0, 5.0], 0.4);
+    let values = crate::Input::pack(&thrust, &vec![[0.1, -0.2, 0.05]; n]);
+    (model, state, values)
+}

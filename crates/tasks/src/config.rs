@@ -103,6 +103,27 @@ pub struct ArenaConfig {
     pub max: [f64; 3],
 }
 
+impl ArenaConfig {
+    /// Checks finite bounds with `min < max` on every axis.
+    pub fn validate(&self) -> Result<(), TaskError> {
+        for k in 0..3 {
+            let (lo, hi) = (self.min[k], self.max[k]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(TaskError::invalid(
+                    format!("arena.min[{k}]"),
+                    format!("need finite min < max, got {lo} and {hi}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// True when `p` [m] is strictly inside.
+    pub fn contains(&self, p: [f64; 3]) -> bool {
+        (0..3).all(|k| p[k] > self.min[k] && p[k] < self.max[k])
+    }
+}
+
 impl Default for ArenaConfig {
     fn default() -> Self {
         Self {
@@ -491,15 +512,7 @@ impl TaskConfig {
                 ));
             }
         }
-        for k in 0..3 {
-            let (lo, hi) = (self.arena.min[k], self.arena.max[k]);
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(TaskError::invalid(
-                    format!("arena.min[{k}]"),
-                    format!("need finite min < max, got {lo} and {hi}"),
-                ));
-            }
-        }
+        self.arena.validate()?;
         let r = &self.reward;
         for (n, v) in [
             ("position", r.position),

@@ -186,10 +186,6 @@ fn finite(field: &str, v: &[f64]) -> Result<(), TaskError> {
     Ok(())
 }
 
-fn inside(arena: &ArenaConfig, p: [f64; 3]) -> bool {
-    (0..3).all(|k| p[k] > arena.min[k] && p[k] < arena.max[k])
-}
-
 impl Track {
     /// Validates a spec. Errors name the field (`gates[2].opening`, …).
     pub fn new(spec: TrackSpec) -> Result<Self, TaskError> {
@@ -199,18 +195,10 @@ impl Track {
                 "a track needs at least one gate",
             ));
         }
-        for k in 0..3 {
-            let (lo, hi) = (spec.arena.min[k], spec.arena.max[k]);
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(TaskError::invalid(
-                    format!("arena.min[{k}]"),
-                    format!("need finite min < max, got {lo} and {hi}"),
-                ));
-            }
-        }
+        spec.arena.validate()?;
         finite("start.position", &spec.start.position)?;
         finite("start.yaw_deg", &[spec.start.yaw_deg])?;
-        if !inside(&spec.arena, spec.start.position) {
+        if !spec.arena.contains(spec.start.position) {
             return Err(TaskError::invalid(
                 "start.position",
                 "is not inside the arena",
@@ -220,7 +208,7 @@ impl Track {
         for (i, g) in spec.gates.iter().enumerate() {
             let f = |n: &str| format!("gates[{i}].{n}");
             finite(&f("position"), &g.position)?;
-            if !inside(&spec.arena, g.position) {
+            if !spec.arena.contains(g.position) {
                 return Err(TaskError::invalid(f("position"), "is not inside the arena"));
             }
             let opening = g.opening.unwrap_or(spec.defaults.opening);
