@@ -287,6 +287,11 @@ pub struct RaceConfig {
     /// Quad–quad distance counted as a proximity event [m] (reported, not penalized). Default 0.4.
     #[serde(default = "d_proximity")]
     pub proximity_m: f64,
+    /// Training only: gate openings count as this much smaller on every side [m] (crossing the
+    /// band is a gate crash), so policies learn to keep clear of the frames. Eval always uses
+    /// the real openings. Default 0.
+    #[serde(default)]
+    pub train_gate_margin_m: f64,
 }
 
 fn d_proximity() -> f64 {
@@ -597,6 +602,7 @@ impl TaskConfig {
                     finite_nonneg(&format!("task.race.curriculum.{n}"), v)?;
                 }
                 finite_nonneg("task.race.proximity_m", r.proximity_m)?;
+                finite_nonneg("task.race.train_gate_margin_m", r.train_gate_margin_m)?;
             }
         }
         Ok(())

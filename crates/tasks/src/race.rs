@@ -125,8 +125,19 @@ pub enum GateEvent {
 
 /// Checks the segment `a → b` against the target gate (passing) and every gate (frames).
 pub fn gate_event(track: &Track, target: usize, a: DVec3, b: DVec3) -> GateEvent {
+    gate_event_with_margin(track, target, a, b, 0.0)
+}
+
+/// As [`gate_event`] with openings shrunk by `margin` [m] (training safety margin).
+pub fn gate_event_with_margin(
+    track: &Track,
+    target: usize,
+    a: DVec3,
+    b: DVec3,
+    margin: f64,
+) -> GateEvent {
     for (k, g) in track.gates.iter().enumerate() {
-        match g.crossing(a, b) {
+        match g.crossing_with_margin(a, b, margin) {
             Crossing::Frame(p) => return GateEvent::Frame(p),
             Crossing::Passed(t) if k == target => return GateEvent::Passed(t),
             _ => {}

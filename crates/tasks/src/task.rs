@@ -96,6 +96,8 @@ pub struct EpisodeState {
     pub proximity_events: u32,
     /// Race: quad crossings of a gate frame border.
     pub quad_gate_contacts: u32,
+    /// True for episodes started by a training reset (training-only margins apply).
+    pub training: bool,
 }
 
 impl Default for EpisodeState {
@@ -117,6 +119,7 @@ impl Default for EpisodeState {
             max_speed: 0.0,
             proximity_events: 0,
             quad_gate_contacts: 0,
+            training: false,
         }
     }
 }
@@ -352,6 +355,7 @@ impl Task {
     ) {
         *ep = EpisodeState {
             max_steps: self.max_episode_steps_for(mode),
+            training: mode == ResetMode::Train,
             ..EpisodeState::default()
         };
         match &self.kind {
@@ -481,7 +485,12 @@ impl Task {
             if let Some((rc, track)) = race {
                 let target = ep.next_gate as usize;
                 let g = track.gates[target].centre;
-                match race::gate_event(track, target, a, b) {
+                let margin = if ep.training {
+                    rc.train_gate_margin_m
+                } else {
+                    0.0
+                };
+                match race::gate_event_with_margin(track, target, a, b, margin) {
                     GateEvent::Frame(p) => {
                         termination = Some(Termination::Crash(Crash {
                             kind: CrashKind::Gate,
@@ -516,7 +525,6 @@ impl Task {
                     }
                     GateEvent::None => progress += (a - g).length() - (b - g).length(),
                 }
-                let _ = rc;
             }
             if let Some(c) = terms::arena_crash(&self.config.arena, &s) {
                 termination = Some(Termination::Crash(c));

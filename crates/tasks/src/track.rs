@@ -128,6 +128,13 @@ impl Gate {
 
     /// Classifies the straight segment `a → b` [m, world].
     pub fn crossing(&self, a: DVec3, b: DVec3) -> Crossing {
+        self.crossing_with_margin(a, b, 0.0)
+    }
+
+    /// As [`Gate::crossing`], with the opening shrunk by `margin` [m] on every side (the band
+    /// between counts as frame): a training-time safety margin. `margin` is capped so that
+    /// some opening remains.
+    pub fn crossing_with_margin(&self, a: DVec3, b: DVec3, margin: f64) -> Crossing {
         let n = self.normal();
         let da = n.dot(a - self.centre);
         let db = n.dot(b - self.centre);
@@ -140,7 +147,8 @@ impl Gate {
         let p = a + t * (b - a);
         let local = self.rotation.transpose() * (p - self.centre);
         let (y, z) = (local.y.abs(), local.z.abs());
-        if y <= self.half[0] && z <= self.half[1] {
+        let m = margin.clamp(0.0, 0.9 * self.half[0].min(self.half[1]));
+        if y <= self.half[0] - m && z <= self.half[1] - m {
             if forward {
                 Crossing::Passed(t)
             } else {

@@ -224,3 +224,44 @@ fn malformed_tracks_are_refused_naming_the_field() {
     let unknown = base.replacen("yaw_deg = -20.0", "yaw = -20.0", 1);
     assert!(bad(&unknown).contains("yaw"));
 }
+
+/// The training safety margin shrinks the opening in training episodes only.
+#[test]
+fn training_gate_margin_applies_only_to_training_episodes() {
+    let t = split_s();
+    let g = &t.gates[0];
+    let off = DVec3::new(0.0, 0.7, 0.0); // inside the 0.75 m half-opening, within a 0.15 m margin
+    let (a, b) = (g.centre - DVec3::X + off, g.centre + DVec3::X + off);
+    assert!(matches!(g.crossing(a, b), Crossing::Passed(_)));
+    assert!(matches!(
+        g.crossing_with_margin(a, b, 0.15),
+        Crossing::Frame(_)
+    ));
+    let text = slung_tasks::builtin_toml("race1").unwrap().replace(
+        "proximity_m = 0.4",
+        "proximity_m = 0.4\ntrain_gate_margin_m = 0.15",
+    );
+    let task = Task::from_toml_str(&text, "t").unwrap();
+    for (training, crash) in [(true, true), (false, false)] {
+        let mut s = State::hover(task.model(), (g.centre - 0.2 * DVec3::X + off).to_array())
+            .as_slice()
+            .to_vec();
+        s[3] = 10.0;
+        let mut ep = EpisodeState {
+            max_steps: 100,
+            training,
+            ..EpisodeState::default()
+        };
+        let out = task.step(
+            &mut s,
+            &mut ep,
+            &[0.0, 0.0, 0.0, -0.26],
+            &mut task.scratch(),
+        );
+        assert_eq!(
+            matches!(out.termination, Some(Termination::Crash(_))),
+            crash,
+            "training = {training}"
+        );
+    }
+}
