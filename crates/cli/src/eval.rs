@@ -117,16 +117,21 @@ fn eval_env(task: Task, args: &EvalArgs) -> Result<VecEnv> {
     )?)
 }
 
-fn mean_max(v: &[f64]) -> MeanMax {
+/// (min, mean, max) of a non-empty slice.
+fn stats(v: &[f64]) -> Option<(f64, f64, f64)> {
     if v.is_empty() {
-        return MeanMax {
-            mean: None,
-            max: None,
-        };
+        return None;
     }
+    let min = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Some((min, v.iter().sum::<f64>() / v.len() as f64, max))
+}
+
+fn mean_max(v: &[f64]) -> MeanMax {
+    let s = stats(v);
     MeanMax {
-        mean: Some(v.iter().sum::<f64>() / v.len() as f64),
-        max: Some(v.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
+        mean: s.map(|s| s.1),
+        max: s.map(|s| s.2),
     }
 }
 
@@ -296,15 +301,10 @@ struct BestMean {
 }
 
 fn best_mean(v: &[f64]) -> BestMean {
-    if v.is_empty() {
-        return BestMean {
-            best: None,
-            mean: None,
-        };
-    }
+    let s = stats(v);
     BestMean {
-        best: Some(v.iter().copied().fold(f64::INFINITY, f64::min)),
-        mean: Some(v.iter().sum::<f64>() / v.len() as f64),
+        best: s.map(|s| s.0),
+        mean: s.map(|s| s.1),
     }
 }
 

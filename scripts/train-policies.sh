@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Retrains the shipped policies the way they were trained (policies/README.md). Long: run it in
+# the background (nohup). Iteration counts are the ones the shipped runs actually ran; runs
+# that were stopped by hand at a checkpoint are written here with the count they reached.
+# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3]...
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$here"
+train() { "$here/scripts/train.sh" "$@"; }
+common=(--envs 100 --seed 0 --threads 1)
+[[ $# -gt 0 ]] || set -- hover1 hover3 race1 race3
+for what in "$@"; do
+  case "$what" in
+    hover1)
+      train --task configs/hover1_precise.toml --iterations 800 "${common[@]}" --out runs/hover1-v2 --export policies/hover1.onnx ;;
+    hover3)
+      train --task hover3 --iterations 1000 "${common[@]}" --out runs/hover3-a --export policies/hover3.onnx ;;
+    race1)
+      # Split-S directly, distributed init + curriculum on (built-in race1), then fine-tunes.
+      train --task crates/tasks/configs/race1.toml --iterations 2401 "${common[@]}" --out runs/race1-a --save-interval 100 --no-export
+      train --resume runs/race1-a/model_2400.pt --task configs/race1_finetune.toml --iterations 400 --threads 1 --out runs/race1-b --save-interval 100 --no-export
+      train --resume runs/race1-b/model_2800.pt --task configs/race1_margin.toml --iterations 800 --threads 1 --out runs/race1-c --save-interval 100 --no-export
+      train --resume runs/race1-c/model_3600.pt --task configs/race1_safe.toml --iterations "${RACE1_SAFE_ITERATIONS:-1500}" --threads 1 --out runs/race1-d --save-interval 100 --export policies/race1.onnx ;;
+    race3)
+      # Progressive: circle → figure-8 → Split-S (warm starts), then a fine-tune.
+      train --task crates/tasks/configs/race3_circle.toml --iterations 300 "${common[@]}" --out runs/race3-circle --save-interval 50 --no-export
+      train --task crates/tasks/configs/race3_figure8.toml --init-from runs/race3-circle/model_299.pt --iterations 300 "${common[@]}" --out runs/race3-figure8 --save-interval 50 --no-export
+      train --task crates/tasks/configs/race3.toml --init-from runs/race3-figure8/model_299.pt --iterations 801 "${common[@]}" --out runs/race3-a --save-interval 100 --no-export
+      train --resume runs/race3-a/model_800.pt --task configs/race3_margin.toml --iterations "${RACE3_MARGIN_ITERATIONS:-3000}" --threads 1 --out runs/race3-b --save-interval 100 --export policies/race3.onnx ;;
+    *) echo "unknown policy $what (hover1, hover3, race1, race3)" >&2; exit 2 ;;
+  esac
+done
