@@ -20,7 +20,7 @@ for what in "$@"; do
       train --task crates/tasks/configs/race1.toml --iterations 2401 "${common[@]}" --out runs/race1-a --save-interval 100 --no-export
       train --resume runs/race1-a/model_2400.pt --task configs/race1_finetune.toml --iterations 400 --threads 1 --out runs/race1-b --save-interval 100 --no-export
       train --resume runs/race1-b/model_2800.pt --task configs/race1_margin.toml --iterations 800 --threads 1 --out runs/race1-c --save-interval 100 --no-export
-      train --resume runs/race1-c/model_3600.pt --task configs/race1_safe.toml --iterations "${RACE1_SAFE_ITERATIONS:-1500}" --threads 1 --out runs/race1-d --save-interval 100 --export policies/race1.onnx ;;
+      train --resume runs/race1-c/model_3600.pt --task configs/race1_safe.toml --iterations 600 --threads 1 --out runs/race1-d --save-interval 100 --export policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), then a fine-tune.
       train --task crates/tasks/configs/race3_circle.toml --iterations 300 "${common[@]}" --out runs/race3-circle --save-interval 50 --no-export
