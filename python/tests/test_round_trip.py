@@ -156,3 +156,23 @@ def test_resume_refuses_a_mismatched_task(run, tmp_path):
     with pytest.raises(SystemExit, match="obs/act sizes"):
         slung_train.main(["--resume", str(run["out"] / "model_1.pt"), "--task", "hover3", "--iterations", "1",
                           "--out", str(tmp_path / "x"), "--envs", "2", "--threads", "1"])
+
+
+def test_init_from_warm_starts_another_task(run, tmp_path):
+    """Progressive training: weights (and normalizer) come from the checkpoint, the iteration
+    count and optimizer start fresh, the task is the new one."""
+    ckpt = run["out"] / "model_1.pt"
+    repo = Path(__file__).resolve().parents[2]
+    task = repo / "configs" / "hover1_precise.toml"
+    out = tmp_path / "warm"
+    summary = slung_train.main(["--init-from", str(ckpt), "--task", str(task), "--iterations", "1", "--out", str(out),
+                                "--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export"])
+    assert summary["first_iteration"] == 0 and summary["total_iterations"] == 1
+    saved = torch.load(out / "model_0.pt", weights_only=False)
+    before = torch.load(ckpt, weights_only=False)
+    assert int(saved["actor_state_dict"]["obs_normalizer.count"]) > int(before["actor_state_dict"]["obs_normalizer.count"])
+    assert saved["infos"]["slung"]["init_from"] == str(ckpt)
+    assert "position = 2.0" in saved["infos"]["slung"]["task_spec"]
+    with pytest.raises(SystemExit, match="obs/act sizes"):
+        slung_train.main(["--init-from", str(ckpt), "--task", "hover3", "--iterations", "1", "--out", str(tmp_path / "y"),
+                          "--envs", "2", "--threads", "1"])
