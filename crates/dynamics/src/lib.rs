@@ -44,6 +44,6 @@ pub use integrate::{project, Integrator};
 pub use model::{Model, QuadParams};
 pub use spec::{ActuatorSpec, Inertia, PayloadSpec, QuadSpec, SystemSpec};
 pub use state::{
-    BodyState, Input, InputMode, LinkState, PayloadState, QuadAttitudeState, State, StateLayout,
-    StateRef, StateSpec, UNIT_TOLERANCE,
+    Input, InputMode, LinkState, PayloadState, QuadAttitudeState, State, StateLayout, StateRef,
+    StateSpec, UNIT_TOLERANCE,
 };

@@ -363,9 +363,6 @@ pub struct QuadAttitudeState {
     pub angular_velocity: [f64; 3],
 }
 
-/// Alias kept for readers of the scenario schema: a rigid body's translational + rotational state.
-pub type BodyState = PayloadState;
-
 /// Serde form of a whole state (the `state` object of a `slung sim` scenario).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -281,7 +281,6 @@ fn constraints_hold_over_long_runs() {
     let model = Model::new(&random_system(&mut rng, 3, true)).unwrap();
     let mut s = random_state(&mut rng, &model, 1.0);
     let mut scratch = Scratch::new(&model);
-    let layout = model.layout();
     for k in 0..20_000 {
         let values: Vec<f64> = (0..12)
             .map(|j| {
@@ -312,7 +311,6 @@ fn constraints_hold_over_long_runs() {
         let attach = v.payload_position() + v.payload_attitude() * qp.attachment;
         assert!(((v.quad_position(&model, i) - attach).length() - qp.link_length).abs() < 1e-12);
     }
-    let _ = layout;
 }
 
 fn rotate_state_about_z(model: &Model, s: &State, yaw: f64) -> State {

@@ -336,7 +336,6 @@ impl VecEnv {
                     ch.active[j] = true;
                     ch.finished[j] = None;
                 }
-                let _ = ch.first;
             });
         });
     }
