@@ -26,7 +26,8 @@ for what in "$@"; do
       train --task crates/tasks/configs/race3_circle.toml --iterations 300 "${common[@]}" --out runs/race3-circle --save-interval 50 --no-export
       train --task crates/tasks/configs/race3_figure8.toml --init-from runs/race3-circle/model_299.pt --iterations 300 "${common[@]}" --out runs/race3-figure8 --save-interval 50 --no-export
       train --task crates/tasks/configs/race3.toml --init-from runs/race3-figure8/model_299.pt --iterations 801 "${common[@]}" --out runs/race3-a --save-interval 100 --no-export
-      train --resume runs/race3-a/model_800.pt --task configs/race3_margin.toml --iterations "${RACE3_MARGIN_ITERATIONS:-3000}" --threads 1 --out runs/race3-b --save-interval 100 --export policies/race3.onnx ;;
+      train --resume runs/race3-a/model_800.pt --task configs/race3_margin.toml --iterations 3000 --threads 1 --out runs/race3-b --save-interval 100 --no-export
+      train --resume runs/race3-b/model_3800.pt --task configs/race3_margin.toml --iterations 1800 --threads 1 --out runs/race3-c --save-interval 100 --export policies/race3.onnx ;;
     *) echo "unknown policy $what (hover1, hover3, race1, race3)" >&2; exit 2 ;;
   esac
 done
