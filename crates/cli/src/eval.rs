@@ -103,6 +103,30 @@ impl EndInfo {
     }
 }
 
+/// Steps every eval env with the policy up to the time limit; after each step calls
+/// `visit(step, env id, env)` for each env that was still running before that step.
+fn drive(
+    env: &mut VecEnv,
+    policy: &Policy,
+    max_steps: usize,
+    mut visit: impl FnMut(usize, usize, &VecEnv),
+) -> Result<()> {
+    let n = env.num_envs();
+    let mut actions = vec![0.0f32; n * env.act_dim()];
+    let mut was_active = vec![true; n];
+    for step in 0..max_steps {
+        policy.run(env.observations(), &mut actions)?;
+        for (e, a) in was_active.iter_mut().enumerate() {
+            *a = env.is_active(e);
+        }
+        env.step(&actions)?;
+        for e in (0..n).filter(|&e| was_active[e]) {
+            visit(step, e, env);
+        }
+    }
+    Ok(())
+}
+
 /// Eval envs: one per episode, eval start distribution, frozen when finished.
 fn eval_env(task: Task, args: &EvalArgs) -> Result<VecEnv> {
     Ok(VecEnv::new(
@@ -179,55 +203,49 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let n = args.episodes;
     let mut env = eval_env(task, &args)?;
     let model = env.task().model().clone();
-    let mut actions = vec![0.0f32; n * env.act_dim()];
     let mut dist_sum = vec![0.0; n];
     let mut offset_sum = vec![glam::DVec3::ZERO; n];
     let mut rate_sum = vec![0.0; n];
     let mut speed_sum = vec![0.0; n];
     let mut window_steps = vec![0usize; n];
     let mut episodes: Vec<Option<EpisodeOut>> = vec![None; n];
-    for step in 0..max_steps {
-        policy.run(env.observations(), &mut actions)?;
-        let was_active: Vec<bool> = (0..n).map(|e| env.is_active(e)).collect();
-        env.step(&actions)?;
-        for e in (0..n).filter(|&e| was_active[e]) {
-            let fin = env.finished(e).copied();
-            let terminated = fin.is_some_and(|f| f.termination.is_some());
-            if !terminated && step + window >= max_steps {
-                let s = slung_dynamics::StateRef::new(env.state(e), model.layout());
-                dist_sum[e] += (s.payload_position() - goal).length();
-                offset_sum[e] += s.payload_position() - goal;
-                rate_sum[e] += (0..n_quads)
-                    .map(|i| s.quad_angular_velocity(i).length())
-                    .sum::<f64>()
-                    / n_quads as f64;
-                speed_sum[e] += s.payload_velocity().length();
-                window_steps[e] += 1;
-            }
-            if let Some(f) = fin {
-                let EndInfo {
-                    crashed,
-                    what,
-                    pos,
-                    speed,
-                } = EndInfo::of(f.termination);
-                let full = window_steps[e] == window;
-                episodes[e] = Some(EpisodeOut {
-                    episode: e,
-                    crashed,
-                    termination: what,
-                    crash_position: pos,
-                    impact_speed_mps: speed,
-                    duration_s: f64::from(f.steps) * dt,
-                    final_position_error_m: full.then(|| dist_sum[e] / window as f64),
-                    final_offset_m: full.then(|| (offset_sum[e] / window as f64).to_array()),
-                    final_body_rate_radps: full.then(|| rate_sum[e] / window as f64),
-                    final_speed_mps: full.then(|| speed_sum[e] / window as f64),
-                    episode_return: f.ret,
-                });
-            }
+    drive(&mut env, &policy, max_steps, |step, e, env| {
+        let fin = env.finished(e).copied();
+        let terminated = fin.is_some_and(|f| f.termination.is_some());
+        if !terminated && step + window >= max_steps {
+            let s = slung_dynamics::StateRef::new(env.state(e), model.layout());
+            dist_sum[e] += (s.payload_position() - goal).length();
+            offset_sum[e] += s.payload_position() - goal;
+            rate_sum[e] += (0..n_quads)
+                .map(|i| s.quad_angular_velocity(i).length())
+                .sum::<f64>()
+                / n_quads as f64;
+            speed_sum[e] += s.payload_velocity().length();
+            window_steps[e] += 1;
         }
-    }
+        if let Some(f) = fin {
+            let EndInfo {
+                crashed,
+                what,
+                pos,
+                speed,
+            } = EndInfo::of(f.termination);
+            let full = window_steps[e] == window;
+            episodes[e] = Some(EpisodeOut {
+                episode: e,
+                crashed,
+                termination: what,
+                crash_position: pos,
+                impact_speed_mps: speed,
+                duration_s: f64::from(f.steps) * dt,
+                final_position_error_m: full.then(|| dist_sum[e] / window as f64),
+                final_offset_m: full.then(|| (offset_sum[e] / window as f64).to_array()),
+                final_body_rate_radps: full.then(|| rate_sum[e] / window as f64),
+                final_speed_mps: full.then(|| speed_sum[e] / window as f64),
+                episode_return: f.ret,
+            });
+        }
+    })?;
     let per_episode: Vec<EpisodeOut> = episodes
         .into_iter()
         .map(|e| e.expect("every eval episode ends at the time limit"))
@@ -357,46 +375,40 @@ fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let max_steps = task.max_episode_steps_for(ResetMode::Eval) as usize;
     let n = args.episodes;
     let mut env = eval_env(task, args)?;
-    let mut actions = vec![0.0f32; n * env.act_dim()];
     let mut lap_times: Vec<Vec<f64>> = vec![Vec::new(); n];
     let mut seen_flying = vec![0u32; n];
     let mut episodes: Vec<Option<RaceEpisodeOut>> = vec![None; n];
-    for _ in 0..max_steps {
-        policy.run(env.observations(), &mut actions)?;
-        let was_active: Vec<bool> = (0..n).map(|e| env.is_active(e)).collect();
-        env.step(&actions)?;
-        for e in (0..n).filter(|&e| was_active[e]) {
-            let ep = *env.episode(e);
-            if ep.flying_laps > seen_flying[e] {
-                lap_times[e].push(ep.last_flying_lap);
-                seen_flying[e] = ep.flying_laps;
-            }
-            if let Some(f) = env.finished(e).copied() {
-                let EndInfo {
-                    crashed,
-                    what,
-                    pos,
-                    speed,
-                } = EndInfo::of(f.termination);
-                episodes[e] = Some(RaceEpisodeOut {
-                    episode: e,
-                    laps: ep.laps,
-                    first_lap_s: ep.first_lap_time.is_finite().then_some(ep.first_lap_time),
-                    lap_times_s: lap_times[e].clone(),
-                    gates_passed: ep.gates_passed,
-                    crashed,
-                    termination: what,
-                    crash_position: pos,
-                    impact_speed_mps: speed,
-                    duration_s: f64::from(f.steps) * dt,
-                    max_speed_mps: ep.max_speed,
-                    quad_proximity_events: ep.proximity_events,
-                    quad_gate_contacts: ep.quad_gate_contacts,
-                    episode_return: f.ret,
-                });
-            }
+    drive(&mut env, policy, max_steps, |_, e, env| {
+        let ep = *env.episode(e);
+        if ep.flying_laps > seen_flying[e] {
+            lap_times[e].push(ep.last_flying_lap);
+            seen_flying[e] = ep.flying_laps;
         }
-    }
+        if let Some(f) = env.finished(e).copied() {
+            let EndInfo {
+                crashed,
+                what,
+                pos,
+                speed,
+            } = EndInfo::of(f.termination);
+            episodes[e] = Some(RaceEpisodeOut {
+                episode: e,
+                laps: ep.laps,
+                first_lap_s: ep.first_lap_time.is_finite().then_some(ep.first_lap_time),
+                lap_times_s: lap_times[e].clone(),
+                gates_passed: ep.gates_passed,
+                crashed,
+                termination: what,
+                crash_position: pos,
+                impact_speed_mps: speed,
+                duration_s: f64::from(f.steps) * dt,
+                max_speed_mps: ep.max_speed,
+                quad_proximity_events: ep.proximity_events,
+                quad_gate_contacts: ep.quad_gate_contacts,
+                episode_return: f.ret,
+            });
+        }
+    })?;
     let per: Vec<RaceEpisodeOut> = episodes
         .into_iter()
         .map(|e| e.expect("every eval episode ends at the time limit"))
