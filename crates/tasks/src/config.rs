@@ -6,45 +6,65 @@ use slung_dynamics::{presets, Integrator, SystemSpec};
 use crate::track::TrackSpec;
 use crate::TaskError;
 
-/// The system flown: a preset name (`"hover3"`) or a full [`SystemSpec`] table.
+/// A value written either as a name (a preset, a built-in or a file path) or as an inline table.
+///
+/// Serializes back to the same form; a table that does not parse reports which kind of table
+/// it was (`system: …`, `track: …`).
 #[derive(Debug, Clone, PartialEq)]
-pub enum SystemChoice {
-    /// One of [`slung_dynamics::presets::NAMES`].
-    Preset(String),
-    /// An explicit system.
-    Spec(Box<SystemSpec>),
+pub enum NameOr<T> {
+    /// A name to resolve.
+    Name(String),
+    /// An inline table.
+    Inline(Box<T>),
 }
+
+/// Label used in errors for an inline table of this type.
+pub trait InlineLabel {
+    /// E.g. `"system"`.
+    const LABEL: &'static str;
+}
+
+impl InlineLabel for SystemSpec {
+    const LABEL: &'static str = "system";
+}
+
+impl InlineLabel for TrackSpec {
+    const LABEL: &'static str = "track";
+}
+
+impl<T: Serialize> Serialize for NameOr<T> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            NameOr::Name(name) => s.serialize_str(name),
+            NameOr::Inline(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de, T: serde::de::DeserializeOwned + InlineLabel> Deserialize<'de> for NameOr<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match toml::Value::deserialize(d)? {
+            toml::Value::String(s) => Ok(NameOr::Name(s)),
+            other => T::deserialize(other)
+                .map(|v| NameOr::Inline(Box::new(v)))
+                .map_err(|e| D::Error::custom(format!("{}: {e}", T::LABEL))),
+        }
+    }
+}
+
+/// The system flown: a preset name (`"hover3"`, one of [`slung_dynamics::presets::NAMES`]) or a
+/// full [`SystemSpec`] table.
+pub type SystemChoice = NameOr<SystemSpec>;
 
 impl SystemChoice {
     /// The system spec this choice names.
     pub fn spec(&self) -> Result<SystemSpec, TaskError> {
         match self {
-            SystemChoice::Preset(name) => {
+            NameOr::Name(name) => {
                 presets::by_name(name).map_err(|e| TaskError::invalid("system", e.to_string()))
             }
-            SystemChoice::Spec(s) => Ok((**s).clone()),
-        }
-    }
-}
-
-impl Serialize for SystemChoice {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
-            SystemChoice::Preset(name) => s.serialize_str(name),
-            SystemChoice::Spec(spec) => spec.serialize(s),
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for SystemChoice {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use serde::de::Error;
-        let v = toml::Value::deserialize(d)?;
-        match v {
-            toml::Value::String(s) => Ok(SystemChoice::Preset(s)),
-            other => SystemSpec::deserialize(other)
-                .map(|s| SystemChoice::Spec(Box::new(s)))
-                .map_err(|e| D::Error::custom(format!("system: {e}"))),
+            NameOr::Inline(s) => Ok((**s).clone()),
         }
     }
 }
@@ -149,35 +169,7 @@ fn d_goal() -> [f64; 3] {
 /// The track raced: a built-in name (`"split_s"`, `"circle"`, `"figure8"`), a path to a track
 /// TOML file, or an inline track table. [`crate::Task::new`] resolves names and paths into the
 /// inline form, so a task's TOML (and an exported policy's metadata) is self-contained.
-#[derive(Debug, Clone, PartialEq)]
-pub enum TrackChoice {
-    /// Built-in name or file path.
-    Named(String),
-    /// Inline track.
-    Spec(Box<TrackSpec>),
-}
-
-impl Serialize for TrackChoice {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
-            TrackChoice::Named(name) => s.serialize_str(name),
-            TrackChoice::Spec(spec) => spec.serialize(s),
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for TrackChoice {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use serde::de::Error;
-        let v = toml::Value::deserialize(d)?;
-        match v {
-            toml::Value::String(s) => Ok(TrackChoice::Named(s)),
-            other => TrackSpec::deserialize(other)
-                .map(|s| TrackChoice::Spec(Box::new(s)))
-                .map_err(|e| D::Error::custom(format!("track: {e}"))),
-        }
-    }
-}
+pub type TrackChoice = NameOr<TrackSpec>;
 
 /// Start states of race episodes: the payload at rest at the track's start, the quads in the
 /// hover configuration (links hanging straight down for n = 1; for n > 1 a symmetric cone of

@@ -180,10 +180,10 @@ impl Task {
             TaskKindConfig::Hover(h) => Kind::Hover(*h),
             TaskKindConfig::Race(r) => {
                 let track = match &r.track {
-                    TrackChoice::Named(name) => Track::resolve(name)?,
-                    TrackChoice::Spec(spec) => Track::new((**spec).clone())?,
+                    TrackChoice::Name(name) => Track::resolve(name)?,
+                    TrackChoice::Inline(spec) => Track::new((**spec).clone())?,
                 };
-                r.track = TrackChoice::Spec(Box::new(track.spec.clone()));
+                r.track = TrackChoice::Inline(Box::new(track.spec.clone()));
                 config.arena = track.spec.arena;
                 Kind::Race(Box::new((r.clone(), track)))
             }
