@@ -176,3 +176,44 @@ def test_init_from_warm_starts_another_task(run, tmp_path):
     with pytest.raises(SystemExit, match="obs/act sizes"):
         slung_train.main(["--init-from", str(ckpt), "--task", "hover3", "--iterations", "1", "--out", str(tmp_path / "y"),
                           "--envs", "2", "--threads", "1"])
+
+
+def test_std_bound_and_reset(run, tmp_path):
+    """--reset-std sets the loaded actor's noise; --max-std bounds it, also on resume."""
+    ckpt = run["out"] / "model_1.pt"
+    out = tmp_path / "std"
+    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
+                      "--steps-per-env", "16", "--threads", "1", "--no-export", "--reset-std", "0.05",
+                      "--max-std", "0.08"])
+    saved = torch.load(out / "model_2.pt", weights_only=False)
+    std = saved["actor_state_dict"]["distribution.std_param"]
+    before = torch.load(ckpt, weights_only=False)["actor_state_dict"]["distribution.std_param"]
+    assert torch.all((before - 0.5).abs() < 0.1), before  # init std 0.5, two iterations
+    assert torch.all((std - 0.05).abs() < 0.03), std
+    actor_cfg = saved["infos"]["slung"]["train_cfg"]["actor"]
+    assert actor_cfg["distribution_cfg"]["std_range"] == [1e-6, 0.08]
+    actor, _ = slung_export.load_checkpoint(out / "model_2.pt")
+    assert actor.distribution.std_range[1] == 0.08
+    with pytest.raises(SystemExit, match="--reset-std needs"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "x"), "--reset-std", "0.1"])
+    with pytest.raises(SystemExit, match="--max-std must be positive"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "y"), "--max-std", "0"])
+
+
+def test_scan_evaluates_and_reuses_reports(run, capsys):
+    from conftest import slung_bin
+
+    from slung_train import scan
+
+    results = scan.main([str(run["out"]), "--every", "1", "--episodes", "2", "--slung", str(slung_bin()), "--best"])
+    assert [it for it, _ in results] == [0, 1]
+    assert all(rep["episodes"] == 2 and rep["task"] == "hover1" for _, rep in results)
+    reports = sorted((run["out"] / "scan").glob("model_*.json"))
+    assert len(reports) == 2
+    stamp = [r.stat().st_mtime_ns for r in reports]
+    again = scan.main([str(run["out"]), "--every", "1", "--episodes", "2", "--slung", str(slung_bin())])
+    assert [r.stat().st_mtime_ns for r in reports] == stamp  # reused, not re-run
+    assert [rep for _, rep in again] == [rep for _, rep in results]
+    assert "best: " in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="no model_N.pt"):
+        scan.main([str(run["out"]), "--from", "99"])

@@ -132,6 +132,16 @@ class SlungRunner(OnPolicyRunner):
         self.logger.save_model(path, self.current_learning_iteration)
 
 
+def _set_action_std(runner: OnPolicyRunner, std: float) -> None:
+    """Sets the actor's Gaussian action std (every action dimension) to `std`."""
+    dist = runner.alg.actor.distribution
+    with torch.no_grad():
+        if hasattr(dist, "std_param"):
+            dist.std_param.fill_(std)
+        else:
+            dist.log_std_param.fill_(float(np.log(std)))
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
         prog="python -m slung_train.train",
@@ -153,6 +163,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--lr", type=float, default=1e-3, help="initial learning rate (adaptive KL schedule)")
     p.add_argument("--entropy-coef", type=float, default=0.005)
     p.add_argument("--init-std", type=float, default=0.5, help="initial action noise std")
+    p.add_argument(
+        "--max-std",
+        type=float,
+        default=None,
+        help="upper bound on the action noise std (also applied on --resume/--init-from). Actions are "
+        "clipped to [-1, 1] in the env, so without a bound the entropy bonus can grow the std far past 1 "
+        "and the training policy turns into random bang-bang control",
+    )
+    p.add_argument(
+        "--reset-std",
+        type=float,
+        default=None,
+        help="after loading --resume/--init-from, set the action noise std to this value",
+    )
     p.add_argument("--hidden", type=int, nargs="+", default=[128, 128], help="MLP hidden sizes (actor and critic)")
     p.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
     p.add_argument("--no-random-ep-len", action="store_true", help="do not randomize initial episode lengths")
@@ -221,6 +245,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         # The network shapes must be the checkpoint's.
         train_cfg["actor"] = resume_infos["train_cfg"]["actor"]
         train_cfg["critic"] = resume_infos["train_cfg"]["critic"]
+    if args.max_std is not None:
+        if not args.max_std > 0:
+            raise SystemExit(f"--max-std must be positive, got {args.max_std}")
+        train_cfg["actor"] = json.loads(json.dumps(train_cfg["actor"]))
+        train_cfg["actor"]["distribution_cfg"]["std_range"] = [1e-6, float(args.max_std)]
+    if args.reset_std is not None:
+        if not args.reset_std > 0:
+            raise SystemExit(f"--reset-std must be positive, got {args.reset_std}")
+        if not (args.resume or args.init_from):
+            raise SystemExit("--reset-std needs --resume or --init-from (use --init-std for a fresh run)")
     if (out / "task.toml").resolve() != Path(task).resolve():
         _atomic_write_text(out / "task.toml", env.task_spec)
     _atomic_write_text(out / "train_cfg.json", json.dumps(train_cfg, indent=2) + "\n")
@@ -243,6 +277,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         runner.load(args.resume, map_location="cpu")
         # rsl-rl stores the last finished iteration; continue after it.
         runner.current_learning_iteration = int(resume_dict["iter"]) + 1
+    if args.reset_std is not None:
+        _set_action_std(runner, args.reset_std)
     start_it = runner.current_learning_iteration
 
     wall0 = time.perf_counter()
