@@ -7,6 +7,8 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 train() { "$here/scripts/train.sh" "$@"; }
+# `python -m MODULE ARGS…` in the training venv (train.sh has installed it by then).
+python_m() { PYTHONPATH="$here/python/train" "${SLUNG_VENV:-$HOME/.cache/slung/venv}/bin/python" -m "$@"; }
 common=(--envs 100 --seed 0 --threads 1)
 [[ $# -gt 0 ]] || set -- hover1 hover3 race1 race3
 for what in "$@"; do
@@ -16,11 +18,11 @@ for what in "$@"; do
     hover3)
       train --task hover3 --iterations 1000 "${common[@]}" --out runs/hover3-a --export policies/hover3.onnx ;;
     race1)
-      # Split-S directly, distributed init + curriculum on (built-in race1), then fine-tunes.
-      train --task crates/tasks/configs/race1.toml --iterations 2401 "${common[@]}" --out runs/race1-a --save-interval 100 --no-export
-      train --resume runs/race1-a/model_2400.pt --task configs/race1_finetune.toml --iterations 400 --threads 1 --out runs/race1-b --save-interval 100 --no-export
-      train --resume runs/race1-b/model_2800.pt --task configs/race1_margin.toml --iterations 800 --threads 1 --out runs/race1-c --save-interval 100 --no-export
-      train --resume runs/race1-c/model_3600.pt --task configs/race1_safe.toml --iterations 600 --threads 1 --out runs/race1-d --save-interval 100 --export policies/race1.onnx ;;
+      # Split-S directly, distributed init + curriculum on (built-in race1), action noise std ≤ 1;
+      # then a low-noise fine-tune with the training gate margin; pick by evaluation.
+      train --task crates/tasks/configs/race1.toml --iterations 4601 "${common[@]}" --out runs/race1b-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005
+      train --resume runs/race1b-a/model_4600.pt --task configs/race1_margin.toml --iterations 300 --threads 1 --out runs/race1b-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
+      python_m slung_train.export runs/race1b-b/model_4900.pt --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), then a fine-tune.
       train --task crates/tasks/configs/race3_circle.toml --iterations 300 "${common[@]}" --out runs/race3-circle --save-interval 50 --no-export
