@@ -49,7 +49,7 @@ def make_train_cfg(args: argparse.Namespace) -> dict[str, Any]:
             "num_learning_epochs": 10,
             "num_mini_batches": args.mini_batches,
             "clip_param": 0.2,
-            "gamma": 0.99,
+            "gamma": args.gamma,
             "lam": 0.95,
             "value_loss_coef": 1.0,
             "entropy_coef": args.entropy_coef,
@@ -160,6 +160,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--no-export", action="store_true", help="do not export an ONNX policy at the end")
     p.add_argument("--steps-per-env", type=int, default=64, help="rollout length per iteration")
     p.add_argument("--mini-batches", type=int, default=4)
+    p.add_argument("--gamma", type=float, default=0.99, help="discount factor per control step (the seed's 0.99)")
     p.add_argument("--lr", type=float, default=1e-3, help="initial learning rate (adaptive KL schedule)")
     p.add_argument("--entropy-coef", type=float, default=0.005)
     p.add_argument("--init-std", type=float, default=0.5, help="initial action noise std")
@@ -245,6 +246,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         # The network shapes must be the checkpoint's.
         train_cfg["actor"] = resume_infos["train_cfg"]["actor"]
         train_cfg["critic"] = resume_infos["train_cfg"]["critic"]
+    if not 0.0 < args.gamma <= 1.0:
+        raise SystemExit(f"--gamma must be in (0, 1], got {args.gamma}")
     if args.max_std is not None:
         if not args.max_std > 0:
             raise SystemExit(f"--max-std must be positive, got {args.max_std}")
