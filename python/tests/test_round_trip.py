@@ -184,7 +184,7 @@ def test_std_bound_and_reset(run, tmp_path):
     out = tmp_path / "std"
     slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
                       "--steps-per-env", "16", "--threads", "1", "--no-export", "--reset-std", "0.05",
-                      "--max-std", "0.08"])
+                      "--max-std", "0.08", "--gamma", "0.995"])
     saved = torch.load(out / "model_2.pt", weights_only=False)
     std = saved["actor_state_dict"]["distribution.std_param"]
     before = torch.load(ckpt, weights_only=False)["actor_state_dict"]["distribution.std_param"]
@@ -192,10 +192,13 @@ def test_std_bound_and_reset(run, tmp_path):
     assert torch.all((std - 0.05).abs() < 0.03), std
     actor_cfg = saved["infos"]["slung"]["train_cfg"]["actor"]
     assert actor_cfg["distribution_cfg"]["std_range"] == [1e-6, 0.08]
+    assert saved["infos"]["slung"]["train_cfg"]["algorithm"]["gamma"] == 0.995
     actor, _ = slung_export.load_checkpoint(out / "model_2.pt")
     assert actor.distribution.std_range[1] == 0.08
     with pytest.raises(SystemExit, match="--reset-std needs"):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "x"), "--reset-std", "0.1"])
+    with pytest.raises(SystemExit, match="--gamma must be in"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "z"), "--gamma", "1.5"])
     with pytest.raises(SystemExit, match="--max-std must be positive"):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "y"), "--max-std", "0"])
 
