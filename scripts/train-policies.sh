@@ -31,8 +31,8 @@ for what in "$@"; do
       train --task crates/tasks/configs/race3_figure8.toml --init-from runs/race3b-circle/model_299.pt --iterations 300 "${common[@]}" --out runs/race3b-figure8 --save-interval 50 --no-export "${b[@]}"
       train --task crates/tasks/configs/race3.toml --init-from runs/race3b-figure8/model_299.pt --iterations 5201 "${common[@]}" --out runs/race3b-a --save-interval 100 --no-export "${b[@]}"
       train --resume runs/race3b-a/model_5200.pt --task configs/race3_margin.toml --iterations 2000 --threads 1 --out runs/race3b-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      train --resume runs/race3b-b/model_7200.pt --task configs/race3_margin.toml --iterations 100 --threads 1 --out runs/race3b-c --save-interval 100 --no-export --reset-std 0.15 --max-std 0.3 --entropy-coef 0.0
-      python_m slung_train.export runs/race3b-c/model_7300.pt --out policies/race3.onnx ;;
+      train --resume runs/race3b-b/model_7200.pt --task configs/race3_margin.toml --iterations 2300 --threads 1 --out runs/race3b-c --save-interval 100 --no-export --reset-std 0.15 --max-std 0.3 --entropy-coef 0.0
+      python_m slung_train.export runs/race3b-c/model_9500.pt --out policies/race3.onnx ;;
     *) echo "unknown policy $what (hover1, hover3, race1, race3)" >&2; exit 2 ;;
   esac
 done
