@@ -16,6 +16,7 @@ configuration, the command line), enough to rebuild and export the actor alone.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import shlex
@@ -194,6 +195,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     resume_dict = None
     if args.resume and args.init_from:
         raise SystemExit("--resume and --init-from exclude each other")
+    if not 0.0 < args.gamma <= 1.0:
+        raise SystemExit(f"--gamma must be in (0, 1], got {args.gamma}")
+    if args.max_std is not None and not args.max_std > 0:
+        raise SystemExit(f"--max-std must be positive, got {args.max_std}")
+    if args.reset_std is not None:
+        if not args.reset_std > 0:
+            raise SystemExit(f"--reset-std must be positive, got {args.reset_std}")
+        if not (args.resume or args.init_from):
+            raise SystemExit("--reset-std needs --resume or --init-from (use --init-std for a fresh run)")
     init_infos = None
     if args.init_from:
         init_dict = torch.load(args.init_from, map_location="cpu", weights_only=False)
@@ -246,18 +256,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         # The network shapes must be the checkpoint's.
         train_cfg["actor"] = resume_infos["train_cfg"]["actor"]
         train_cfg["critic"] = resume_infos["train_cfg"]["critic"]
-    if not 0.0 < args.gamma <= 1.0:
-        raise SystemExit(f"--gamma must be in (0, 1], got {args.gamma}")
     if args.max_std is not None:
-        if not args.max_std > 0:
-            raise SystemExit(f"--max-std must be positive, got {args.max_std}")
-        train_cfg["actor"] = json.loads(json.dumps(train_cfg["actor"]))
+        train_cfg["actor"] = copy.deepcopy(train_cfg["actor"])
         train_cfg["actor"]["distribution_cfg"]["std_range"] = [1e-6, float(args.max_std)]
-    if args.reset_std is not None:
-        if not args.reset_std > 0:
-            raise SystemExit(f"--reset-std must be positive, got {args.reset_std}")
-        if not (args.resume or args.init_from):
-            raise SystemExit("--reset-std needs --resume or --init-from (use --init-std for a fresh run)")
     if (out / "task.toml").resolve() != Path(task).resolve():
         _atomic_write_text(out / "task.toml", env.task_spec)
     _atomic_write_text(out / "train_cfg.json", json.dumps(train_cfg, indent=2) + "\n")
