@@ -284,6 +284,23 @@ pub struct RaceConfig {
     /// the real openings. Default 0.
     #[serde(default)]
     pub train_gate_margin_m: f64,
+    /// What the progress reward measures the distance to: the next gate's centre (the seed's
+    /// reward, default) or the nearest point of its opening.
+    #[serde(default)]
+    pub progress_to: ProgressTarget,
+}
+
+/// The point of the next gate that the race progress reward measures the payload's distance to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProgressTarget {
+    /// The centre of the opening (seed §2.2.2). Rewards heading for the centre.
+    #[default]
+    Centre,
+    /// The nearest point of the opening rectangle in the gate plane, shrunk by the training
+    /// margin in training episodes. Progress is zero for moving within the opening, so the
+    /// reward does not pull the line towards the centre and a policy may cut corners.
+    Opening,
 }
 
 fn d_proximity() -> f64 {
@@ -321,7 +338,8 @@ pub struct RewardConfig {
     pub crash_per_mps: f64,
     /// Constant crash penalty. Default 0.
     pub crash_base: f64,
-    /// Race: reward per metre of progress toward the next gate's centre. Default 1.
+    /// Race: reward per metre of progress toward the next gate (its centre, or its opening: see
+    /// [`RaceConfig::progress_to`]). Default 1.
     pub progress: f64,
     /// Race: bonus per gate passed. Default 0.
     pub gate_bonus: f64,

@@ -7,7 +7,7 @@ use std::path::Path;
 use glam::DVec3;
 use slung_dynamics::{Input, Model, Scratch, StateRef};
 
-use crate::config::{RaceConfig, TaskConfig, TaskKindConfig, TrackChoice};
+use crate::config::{ProgressTarget, RaceConfig, TaskConfig, TaskKindConfig, TrackChoice};
 use crate::race::{self, Disturbance, GateEvent};
 use crate::terms::{self, Crash, CrashKind};
 use crate::track::Track;
@@ -484,11 +484,17 @@ impl Task {
             let b = s.payload_position();
             if let Some((rc, track)) = race {
                 let target = ep.next_gate as usize;
-                let g = track.gates[target].centre;
                 let margin = if ep.training {
                     rc.train_gate_margin_m
                 } else {
                     0.0
+                };
+                let dist = |k: usize, p: DVec3| {
+                    let gate = &track.gates[k];
+                    match rc.progress_to {
+                        ProgressTarget::Centre => (p - gate.centre).length(),
+                        ProgressTarget::Opening => gate.distance_to_opening(p, margin),
+                    }
                 };
                 match race::gate_event_with_margin(track, target, a, b, margin) {
                     GateEvent::Frame(p) => {
@@ -501,7 +507,7 @@ impl Task {
                     }
                     GateEvent::Passed(frac) => {
                         let cross = a + frac * (b - a);
-                        progress += (a - g).length() - (cross - g).length();
+                        progress += dist(target, a) - dist(target, cross);
                         let t = t0 + (f64::from(sub) + frac) * h;
                         ep.gates_passed += 1;
                         bonus += self.config.reward.gate_bonus;
@@ -520,10 +526,10 @@ impl Task {
                             }
                         }
                         ep.next_gate = ((target + 1) % track.len()) as u32;
-                        let g2 = track.gates[ep.next_gate as usize].centre;
-                        progress += (cross - g2).length() - (b - g2).length();
+                        let next = ep.next_gate as usize;
+                        progress += dist(next, cross) - dist(next, b);
                     }
-                    GateEvent::None => progress += (a - g).length() - (b - g).length(),
+                    GateEvent::None => progress += dist(target, a) - dist(target, b),
                 }
             }
             if let Some(c) = terms::arena_crash(&self.config.arena, &s) {

@@ -126,6 +126,28 @@ impl Gate {
         ]
     }
 
+    /// Distance [m] from `p` [m, world] to the nearest point of the opening (the rectangle in
+    /// the gate plane), shrunk by `margin` [m] on every side as in
+    /// [`Gate::crossing_with_margin`]. Zero on the opening itself.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// let g = &slung_tasks::track::Track::resolve("split_s").unwrap().gates[0]; // passing +x
+    /// let ahead = g.centre - 2.0 * DVec3::X + 0.5 * DVec3::Y;
+    /// assert!((g.distance_to_opening(ahead, 0.0) - 2.0).abs() < 1e-12);
+    /// let beside = g.centre + 1.75 * DVec3::Y;
+    /// assert!((g.distance_to_opening(beside, 0.0) - 1.0).abs() < 1e-12);
+    /// assert!((g.distance_to_opening(beside, 0.25) - 1.25).abs() < 1e-12);
+    /// ```
+    pub fn distance_to_opening(&self, p: DVec3, margin: f64) -> f64 {
+        let local = self.rotation.transpose() * (p - self.centre);
+        let m = margin.clamp(0.0, 0.9 * self.half[0].min(self.half[1]));
+        let (hy, hz) = (self.half[0] - m, self.half[1] - m);
+        let dy = (local.y.abs() - hy).max(0.0);
+        let dz = (local.z.abs() - hz).max(0.0);
+        (local.x * local.x + dy * dy + dz * dz).sqrt()
+    }
+
     /// Classifies the straight segment `a → b` [m, world].
     pub fn crossing(&self, a: DVec3, b: DVec3) -> Crossing {
         self.crossing_with_margin(a, b, 0.0)

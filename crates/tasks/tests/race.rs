@@ -265,3 +265,55 @@ fn training_gate_margin_applies_only_to_training_episodes() {
         );
     }
 }
+
+/// `progress_to = "opening"` measures progress to the nearest point of the opening: flying
+/// straight at an off-centre point of the opening earns the full distance covered, where the
+/// seed's centre target earns less; the default stays the centre.
+#[test]
+fn progress_to_opening_rewards_any_line_through_the_opening() {
+    let base = slung_tasks::builtin_toml("race1").unwrap();
+    let opening = base.replace(
+        "proximity_m = 0.4",
+        "proximity_m = 0.4\nprogress_to = \"opening\"",
+    );
+    let bad = base.replace(
+        "proximity_m = 0.4",
+        "proximity_m = 0.4\nprogress_to = \"corner\"",
+    );
+    let err = Task::from_toml_str(&bad, "t").unwrap_err().to_string();
+    assert!(
+        err.contains("progress_to") || err.contains("corner"),
+        "{err}"
+    );
+    let mut gained = Vec::new();
+    for text in [base.to_string(), opening] {
+        let task = Task::from_toml_str(&text, "t").unwrap();
+        let g = task.track().unwrap().gates[0];
+        // 3 m in front of the gate plane, 0.6 m to the side of the centre, flying +x at 10 m/s.
+        let p0 = g.centre - 3.0 * DVec3::X + 0.6 * DVec3::Y;
+        let mut s = State::hover(task.model(), p0.to_array())
+            .as_slice()
+            .to_vec();
+        s[3] = 10.0;
+        let mut ep = EpisodeState {
+            max_steps: 100,
+            ..EpisodeState::default()
+        };
+        let out = task.step(
+            &mut s,
+            &mut ep,
+            &[0.0, 0.0, 0.0, -0.26],
+            &mut task.scratch(),
+        );
+        assert!(out.termination.is_none());
+        let p1 = StateRef::new(&s, task.model().layout()).payload_position();
+        let dx = p1.x - p0.x;
+        let centre = (p0 - g.centre).length() - (p1 - g.centre).length();
+        gained.push((out.reward, dx, centre));
+    }
+    let (r_centre, _, centre) = gained[0];
+    let (r_opening, dx, _) = gained[1];
+    assert!((r_centre - centre).abs() < 1e-9, "{gained:?}");
+    assert!((r_opening - dx).abs() < 1e-9, "{gained:?}");
+    assert!(r_opening > r_centre, "{gained:?}");
+}
