@@ -288,6 +288,14 @@ pub struct RaceConfig {
     /// reward, default) or the nearest point of its opening.
     #[serde(default)]
     pub progress_to: ProgressTarget,
+    /// How many gates ahead the observation shows, 1 to 4: the next gate (the seed's
+    /// observation, default) and the gates after it, appended (see [`crate::race`]).
+    #[serde(default = "d_observe_gates")]
+    pub observe_gates: usize,
+}
+
+fn d_observe_gates() -> usize {
+    1
 }
 
 /// The point of the next gate that the race progress reward measures the payload's distance to.
@@ -613,6 +621,12 @@ impl TaskConfig {
                 }
                 finite_nonneg("task.race.proximity_m", r.proximity_m)?;
                 finite_nonneg("task.race.train_gate_margin_m", r.train_gate_margin_m)?;
+                if !(1..=4).contains(&r.observe_gates) {
+                    return Err(TaskError::invalid(
+                        "task.race.observe_gates",
+                        format!("must be 1 to 4, got {}", r.observe_gates),
+                    ));
+                }
             }
         }
         Ok(())

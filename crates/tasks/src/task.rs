@@ -292,9 +292,9 @@ impl Task {
     }
     /// Observation length.
     pub fn obs_dim(&self) -> usize {
-        match self.kind {
+        match &self.kind {
             Kind::Hover(_) => hover::obs_dim(self.model.n()),
-            Kind::Race(_) => race::obs_dim(self.model.n()),
+            Kind::Race(b) => race::obs_dim_gates(self.model.n(), b.0.observe_gates),
         }
     }
     /// Action length, 4 n: per quad `[Ωx, Ωy, Ωz, thrust]` in [−1, 1].
@@ -407,7 +407,14 @@ impl Task {
         let s = StateRef::new(state, self.model.layout());
         match &self.kind {
             Kind::Hover(h) => hover::observe(h, &self.model, &s, out),
-            Kind::Race(b) => race::observe(&b.1, &self.model, &s, ep.next_gate as usize, out),
+            Kind::Race(b) => race::observe(
+                &b.1,
+                &self.model,
+                &s,
+                ep.next_gate as usize,
+                b.0.observe_gates,
+                out,
+            ),
         }
         for v in out.iter_mut() {
             if !v.is_finite() {

@@ -317,3 +317,42 @@ fn progress_to_opening_rewards_any_line_through_the_opening() {
     assert!((r_opening - dx).abs() < 1e-9, "{gained:?}");
     assert!(r_opening > r_centre, "{gained:?}");
 }
+
+/// `observe_gates = 2` appends the corners of the gate after the next one (wrapping at the last
+/// gate) and leaves the seed's 15 + 15 n values as they are; out-of-range values are refused.
+#[test]
+fn observing_two_gates_appends_the_gate_after_next() {
+    for (name, n) in [("race1", 1), ("race3", 3)] {
+        let base = slung_tasks::builtin_toml(name).unwrap();
+        let two = base.replace("proximity_m = 0.4", "proximity_m = 0.4\nobserve_gates = 2");
+        let (one, two) = (
+            Task::from_toml_str(base, "one").unwrap(),
+            Task::from_toml_str(&two, "two").unwrap(),
+        );
+        assert_eq!(two.obs_dim(), 15 + 15 * n + 12);
+        let track = two.track().unwrap();
+        for next in [0u32, 6] {
+            let mut s = vec![0.0; two.state_dim()];
+            let mut ep = EpisodeState::default();
+            two.reset(ResetMode::Eval, &mut Rng::new(3, 0), &mut s, &mut ep);
+            ep.next_gate = next;
+            let (mut o1, mut o2) = (vec![0.0f32; one.obs_dim()], vec![0.0f32; two.obs_dim()]);
+            one.observe(&s, &ep, &mut o1);
+            two.observe(&s, &ep, &mut o2);
+            assert_eq!(&o2[..o1.len()], &o1[..]);
+            let p = StateRef::new(&s, two.model().layout()).payload_position();
+            let after = track.gates[(next as usize + 1) % track.len()].corners();
+            for k in 0..4 {
+                for j in 0..3 {
+                    let got = f64::from(o2[o1.len() + 3 * k + j]);
+                    assert!((got - (after[k] - p)[j]).abs() < 1e-5, "gate after {next}");
+                }
+            }
+        }
+    }
+    let bad = slung_tasks::builtin_toml("race1")
+        .unwrap()
+        .replace("proximity_m = 0.4", "proximity_m = 0.4\nobserve_gates = 0");
+    let err = Task::from_toml_str(&bad, "t").unwrap_err().to_string();
+    assert!(err.contains("task.race.observe_gates"), "{err}");
+}
