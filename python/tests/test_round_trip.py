@@ -220,3 +220,42 @@ def test_scan_evaluates_and_reuses_reports(run, capsys):
     assert "best: " in capsys.readouterr().out
     with pytest.raises(SystemExit, match="no model_N.pt"):
         scan.main([str(run["out"]), "--from", "99"])
+
+
+def test_init_from_grows_the_observation(tmp_path):
+    """--grow-obs warm-starts a task whose observation appends entries (race `observe_gates`):
+    the grown actor acts exactly as the old one, whatever the new entries hold, and the new
+    entries' normalizer statistics come from the loaded policy's own rollouts."""
+    base = tmp_path / "one"
+    slung_train.main(["--task", "race1", "--iterations", "1", "--envs", "8", "--steps-per-env", "16", "--threads", "1",
+                      "--out", str(base), "--no-export"])
+    ckpt = base / "model_0.pt"
+    repo = Path(__file__).resolve().parents[2]
+    text = (repo / "crates" / "tasks" / "configs" / "race1.toml").read_text()
+    task = tmp_path / "race1_two_gates.toml"
+    task.write_text(text.replace("proximity_m = 0.4", "proximity_m = 0.4\nobserve_gates = 2"))
+    out = tmp_path / "grown"
+    with pytest.raises(SystemExit, match="obs/act sizes"):
+        slung_train.main(["--init-from", str(ckpt), "--task", str(task), "--iterations", "1", "--out", str(tmp_path / "x"),
+                          "--envs", "2", "--threads", "1", "--no-export"])
+    with pytest.raises(SystemExit, match="--grow-obs needs --init-from"):
+        slung_train.main(["--task", str(task), "--iterations", "1", "--out", str(tmp_path / "y"), "--grow-obs"])
+    with pytest.raises(SystemExit, match="needs more observations"):
+        slung_train.main(["--init-from", str(ckpt), "--task", "race1", "--iterations", "1", "--out", str(tmp_path / "z"),
+                          "--envs", "2", "--threads", "1", "--no-export", "--grow-obs"])
+    slung_train.main(["--init-from", str(ckpt), "--task", str(task), "--iterations", "1", "--out", str(out),
+                      "--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export", "--grow-obs"])
+    old_actor, _ = slung_export.load_checkpoint(ckpt)
+    grown_actor, _ = slung_export.load_checkpoint(out / "init_grown.pt")
+    gen = torch.Generator().manual_seed(1)
+    obs = torch.randn(16, 42, generator=gen) * 3.0
+    with torch.no_grad():
+        a_old = old_actor(TensorDict({"policy": obs[:, :30]}, batch_size=[16]))
+        a_new = grown_actor(TensorDict({"policy": obs}, batch_size=[16]))
+    assert torch.allclose(a_old, a_new, atol=1e-6)
+    saved = torch.load(out / "model_0.pt", weights_only=False)
+    assert saved["infos"]["slung"]["obs_dim"] == 42 and saved["infos"]["slung"]["init_from"] == str(ckpt)
+    std = saved["actor_state_dict"]["obs_normalizer._std"].flatten()
+    assert std.shape == (42,)
+    # Corners of the gate after next, metres away: measured, not the placeholder std of 1.
+    assert torch.all(std[30:] > 0.0) and not torch.allclose(std[30:], torch.ones(12))

@@ -143,6 +143,57 @@ def _set_action_std(runner: OnPolicyRunner, std: float) -> None:
             dist.log_std_param.fill_(float(np.log(std)))
 
 
+def grow_observation(checkpoint: dict, obs_dim: int) -> dict:
+    """A copy of `checkpoint` whose actor and critic take `obs_dim` observations instead of fewer.
+
+    For a task whose observation extends the checkpoint's: the first entries must mean what
+    they meant (e.g. the race task's `observe_gates`, which appends values). The first layer
+    gets zero weights for the new entries, so the grown networks compute exactly what the old
+    ones did; the normalizers get mean 0 and std 1 there (see `_fit_new_normalizer_entries`).
+    """
+    old = int(checkpoint["infos"][INFOS_KEY]["obs_dim"])
+    if obs_dim <= old:
+        raise ValueError(f"--grow-obs needs more observations than the checkpoint's {old}, got {obs_dim}")
+    grown = copy.deepcopy(checkpoint)
+    extra = obs_dim - old
+    for key in ("actor_state_dict", "critic_state_dict"):
+        sd = grown[key]
+        w = sd["mlp.0.weight"]
+        if w.shape[1] != old:
+            raise ValueError(f"{key}: first layer takes {w.shape[1]} inputs, expected {old}")
+        sd["mlp.0.weight"] = torch.cat([w, torch.zeros(w.shape[0], extra, dtype=w.dtype)], dim=1)
+        for name, fill in (("_mean", 0.0), ("_var", 1.0), ("_std", 1.0)):
+            k = f"obs_normalizer.{name}"
+            if k in sd:
+                t = sd[k]
+                sd[k] = torch.cat([t, torch.full((*t.shape[:-1], extra), fill, dtype=t.dtype)], dim=-1)
+    grown["infos"][INFOS_KEY]["obs_dim"] = obs_dim
+    grown.pop("optimizer_state_dict", None)
+    return grown
+
+
+def _fit_new_normalizer_entries(runner: OnPolicyRunner, env: SlungVecEnv, first_new: int, steps: int) -> None:
+    """Sets the normalizer statistics of observation entries `first_new:` from `steps` steps of
+    the loaded policy, so the grown networks see them on the usual scale from the start."""
+    policy = runner.get_inference_policy()
+    rows = []
+    obs = env.get_observations()
+    with torch.no_grad():
+        for _ in range(steps):
+            rows.append(obs["policy"][:, first_new:].clone())
+            obs, _, _, _ = env.step(policy(obs))
+    x = torch.cat(rows)
+    mean, var = x.mean(dim=0), x.var(dim=0).clamp_min(1e-4)
+    for model in (runner.alg.actor, runner.alg.critic):
+        norm = getattr(model, "obs_normalizer", None)
+        if norm is None or not hasattr(norm, "_mean"):
+            continue
+        with torch.no_grad():
+            norm._mean[..., first_new:] = mean
+            norm._var[..., first_new:] = var
+            norm._std[..., first_new:] = var.sqrt()
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
         prog="python -m slung_train.train",
@@ -155,6 +206,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--out", default=None, help="run directory (default runs/<task>-<time>, or the checkpoint's directory on --resume)")
     p.add_argument("--resume", default=None, metavar="CKPT", help="continue from this checkpoint (weights, optimizer, normalizer, iteration)")
     p.add_argument("--init-from", default=None, metavar="CKPT", help="warm start: load actor and critic (incl. normalizers) from a checkpoint of another task with the same sizes (progressive training: circle → figure8 → split_s); optimizer and iteration start fresh")
+    p.add_argument(
+        "--grow-obs",
+        action="store_true",
+        help="with --init-from: the task's observation extends the checkpoint's (same first entries, more "
+        "appended, e.g. observe_gates); the new inputs start with zero weights and normalizer statistics "
+        "measured over 100 steps of the loaded policy",
+    )
     p.add_argument("--threads", type=int, default=0, help="Rust env threads (0 = all cores)")
     p.add_argument("--torch-threads", type=int, default=None, help="torch intra-op threads (default: --threads, or all cores)")
     p.add_argument("--export", default=None, metavar="ONNX", help="where to export the final policy (default OUT/policy.onnx)")
@@ -195,6 +253,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     resume_dict = None
     if args.resume and args.init_from:
         raise SystemExit("--resume and --init-from exclude each other")
+    if args.grow_obs and not args.init_from:
+        raise SystemExit("--grow-obs needs --init-from")
     if not 0.0 < args.gamma <= 1.0:
         raise SystemExit(f"--gamma must be in (0, 1], got {args.gamma}")
     if args.max_std is not None and not args.max_std > 0:
@@ -243,6 +303,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"task {task} has obs/act sizes ({env.num_obs}, {env.num_actions}) but the checkpoint "
             f"was trained with ({resume_infos['obs_dim']}, {resume_infos['act_dim']})"
         )
+    if args.grow_obs and init_infos is not None and init_infos["act_dim"] == env.num_actions:
+        try:
+            grown = grow_observation(init_dict, env.num_obs)
+        except ValueError as e:
+            raise SystemExit(str(e)) from None
+        grown_path = out / "init_grown.pt"
+        _atomic_write_bytes(grown_path, lambda tmp: torch.save(grown, tmp))
+        args.init_from_loaded = str(grown_path)
+        init_infos = grown["infos"][INFOS_KEY]
     if init_infos is not None and (init_infos["obs_dim"], init_infos["act_dim"]) != (env.num_obs, env.num_actions):
         raise SystemExit(
             f"task {task} has obs/act sizes ({env.num_obs}, {env.num_actions}) but {args.init_from} "
@@ -276,7 +345,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos)
     if args.init_from:
-        runner.load(args.init_from, load_cfg={"actor": True, "critic": True}, map_location="cpu")
+        runner.load(
+            getattr(args, "init_from_loaded", args.init_from), load_cfg={"actor": True, "critic": True}, map_location="cpu"
+        )
+        if args.grow_obs:
+            _fit_new_normalizer_entries(runner, env, int(init_dict["infos"][INFOS_KEY]["obs_dim"]), steps=100)
     if args.resume:
         runner.load(args.resume, map_location="cpu")
         # rsl-rl stores the last finished iteration; continue after it.
