@@ -19,10 +19,12 @@ for what in "$@"; do
       train --task hover3 --iterations 1000 "${common[@]}" --out runs/hover3-a --export policies/hover3.onnx ;;
     race1)
       # Split-S directly, distributed init + curriculum on (built-in race1), action noise std ≤ 1;
-      # then a low-noise fine-tune with the training gate margin; pick by evaluation.
+      # then low-noise fine-tunes with the training gate margin, the second with the progress
+      # reward measured to the gate openings; pick by evaluation.
       train --task crates/tasks/configs/race1.toml --iterations 4601 "${common[@]}" --out runs/race1b-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005
       train --resume runs/race1b-a/model_4600.pt --task configs/race1_margin.toml --iterations 300 --threads 1 --out runs/race1b-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      python_m slung_train.export runs/race1b-b/model_4900.pt --out policies/race1.onnx ;;
+      train --resume runs/race1b-b/model_4900.pt --task configs/race1_opening.toml --iterations 900 --threads 1 --out runs/race1o-a --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
+      python_m slung_train.export runs/race1o-a/model_5800.pt --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last two with the progress
