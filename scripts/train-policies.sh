@@ -36,8 +36,9 @@ for what in "$@"; do
       train --resume runs/race3b-a/model_5200.pt --task configs/race3_margin.toml --iterations 2000 --threads 1 --out runs/race3b-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
       train --resume runs/race3b-b/model_7200.pt --task configs/race3_margin.toml --iterations 2300 --threads 1 --out runs/race3b-c --save-interval 100 --no-export --reset-std 0.15 --max-std 0.3 --entropy-coef 0.0
       train --resume runs/race3b-c/model_9500.pt --task configs/race3_opening.toml --iterations 2900 --threads 1 --out runs/race3o-a --save-interval 100 --no-export --reset-std 0.15 --max-std 0.3 --entropy-coef 0.0
-      train --resume runs/race3o-a/model_12400.pt --task configs/race3_opening.toml --iterations 2800 --threads 1 --out runs/race3o-b --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
-      python_m slung_train.export runs/race3o-b/model_15200.pt --out policies/race3.onnx ;;
+      train --resume runs/race3o-a/model_12400.pt --task configs/race3_opening.toml --iterations 3000 --threads 1 --out runs/race3o-b --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
+      train --resume runs/race3o-b/model_15400.pt --task configs/race3_opening.toml --iterations 2000 --threads 1 --out runs/race3o-c --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
+      python_m slung_train.export runs/race3o-c/model_17400.pt --out policies/race3.onnx ;;
     *) echo "unknown policy $what (hover1, hover3, race1, race3)" >&2; exit 2 ;;
   esac
 done
