@@ -4,10 +4,30 @@ use glam::DVec3;
 use slung_dynamics::{State, StateRef};
 use slung_tasks::race::{gate_event, GateEvent};
 use slung_tasks::track::{Crossing, Track, BUILTIN_TRACKS};
-use slung_tasks::{EpisodeState, ResetMode, Rng, Task, Termination};
+use slung_tasks::{EpisodeState, ResetMode, Rng, StepOutcome, Task, Termination};
 
 fn split_s() -> Track {
     Track::resolve("split_s").unwrap()
+}
+
+/// One control step of `task` from the payload at `p` [m, world] in the hover configuration,
+/// moving +x at `vx` [m/s], with rate commands 0 and about hover thrust. Returns the state
+/// after the step, the episode and the outcome.
+fn coast(task: &Task, p: DVec3, vx: f64, training: bool) -> (Vec<f64>, EpisodeState, StepOutcome) {
+    let mut s = State::hover(task.model(), p.to_array()).as_slice().to_vec();
+    s[3] = vx;
+    let mut ep = EpisodeState {
+        max_steps: 100,
+        training,
+        ..EpisodeState::default()
+    };
+    let out = task.step(
+        &mut s,
+        &mut ep,
+        &[0.0, 0.0, 0.0, -0.26],
+        &mut task.scratch(),
+    );
+    (s, ep, out)
 }
 
 #[test]
@@ -65,20 +85,7 @@ fn fast_crossing_within_one_control_step_is_detected() {
     // And through the task's step: a payload at 60 m/s right in front of gate 1.
     let task = Task::builtin("race1").unwrap();
     let model = task.model();
-    let mut s = State::hover(model, (c - DVec3::new(0.5, 0.0, 0.0)).to_array())
-        .as_slice()
-        .to_vec();
-    s[3] = 60.0;
-    let mut ep = EpisodeState {
-        max_steps: 100,
-        ..EpisodeState::default()
-    };
-    let out = task.step(
-        &mut s,
-        &mut ep,
-        &[0.0, 0.0, 0.0, -0.26],
-        &mut task.scratch(),
-    );
+    let (s, ep, out) = coast(&task, c - DVec3::new(0.5, 0.0, 0.0), 60.0, false);
     assert_eq!(ep.gates_passed, 1, "{out:?}");
     assert_eq!(ep.next_gate, 1);
     assert!(StateRef::new(&s, model.layout()).payload_position().x > c.x + 0.5);
@@ -89,20 +96,7 @@ fn fast_crossing_within_one_control_step_is_detected() {
 fn hitting_a_gate_frame_is_a_crash_with_impact_speed() {
     let task = Task::builtin("race1").unwrap();
     let c = task.track().unwrap().gates[0].centre;
-    let mut s = State::hover(task.model(), (c + DVec3::new(-0.1, 0.85, 0.0)).to_array())
-        .as_slice()
-        .to_vec();
-    s[3] = 10.0;
-    let mut ep = EpisodeState {
-        max_steps: 100,
-        ..EpisodeState::default()
-    };
-    let out = task.step(
-        &mut s,
-        &mut ep,
-        &[0.0, 0.0, 0.0, -0.26],
-        &mut task.scratch(),
-    );
+    let (_, _, out) = coast(&task, c + DVec3::new(-0.1, 0.85, 0.0), 10.0, false);
     match out.termination {
         Some(Termination::Crash(cr)) => {
             assert_eq!(cr.kind.name(), "gate");
@@ -243,21 +237,7 @@ fn training_gate_margin_applies_only_to_training_episodes() {
     );
     let task = Task::from_toml_str(&text, "t").unwrap();
     for (training, crash) in [(true, true), (false, false)] {
-        let mut s = State::hover(task.model(), (g.centre - 0.2 * DVec3::X + off).to_array())
-            .as_slice()
-            .to_vec();
-        s[3] = 10.0;
-        let mut ep = EpisodeState {
-            max_steps: 100,
-            training,
-            ..EpisodeState::default()
-        };
-        let out = task.step(
-            &mut s,
-            &mut ep,
-            &[0.0, 0.0, 0.0, -0.26],
-            &mut task.scratch(),
-        );
+        let (_, _, out) = coast(&task, g.centre - 0.2 * DVec3::X + off, 10.0, training);
         assert_eq!(
             matches!(out.termination, Some(Termination::Crash(_))),
             crash,
@@ -291,20 +271,7 @@ fn progress_to_opening_rewards_any_line_through_the_opening() {
         let g = task.track().unwrap().gates[0];
         // 3 m in front of the gate plane, 0.6 m to the side of the centre, flying +x at 10 m/s.
         let p0 = g.centre - 3.0 * DVec3::X + 0.6 * DVec3::Y;
-        let mut s = State::hover(task.model(), p0.to_array())
-            .as_slice()
-            .to_vec();
-        s[3] = 10.0;
-        let mut ep = EpisodeState {
-            max_steps: 100,
-            ..EpisodeState::default()
-        };
-        let out = task.step(
-            &mut s,
-            &mut ep,
-            &[0.0, 0.0, 0.0, -0.26],
-            &mut task.scratch(),
-        );
+        let (s, _, out) = coast(&task, p0, 10.0, false);
         assert!(out.termination.is_none());
         let p1 = StateRef::new(&s, task.model().layout()).payload_position();
         let dx = p1.x - p0.x;
