@@ -27,7 +27,8 @@ def test_race1_passes_inside_the_openings_with_one_aligned_thrust(tmp_path, caps
         assert g["offset_abs_m"] <= 0.75 and g["speed_mps"] > 1.0
     # One quad: its thrust is the system's, so the alignment is 1.
     assert r["thrust_alignment"] == pytest.approx(1.0, abs=1e-4)
-    assert 0.0 < r["net_thrust_to_weight"] <= r["max_thrust_to_weight"] + 1e-9
+    # The rotation matrix comes as f32 in the observation, so |b3| = 1 to about 1e-7.
+    assert 0.0 < r["net_thrust_to_weight"] <= r["max_thrust_to_weight"] * (1 + 1e-6)
     assert r["max_thrust_to_weight"] == pytest.approx(2.70, abs=0.01)
     assert len(r["thrust_fraction"]) == 1 and 0.0 <= r["thrust_at_max"][0] <= 1.0
     assert "thrust alignment" in capsys.readouterr().out

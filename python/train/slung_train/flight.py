@@ -91,8 +91,8 @@ def fly(policy_path: str, task: str | None, episodes: int, seed: int, seconds: f
     thrust, at_max, align, net = [], [], [], []
     for step in range(steps):
         a = np.clip(act(obs), -1.0, 1.0)
-        f = (a[:, 3::4] + 1.0) / 2.0 * max_thrust
-        b3 = np.stack([obs[:, 15 + 15 * i + np.array([2, 5, 8])] for i in range(n)], axis=1)
+        f = (a[:, 3::4].astype(np.float64) + 1.0) / 2.0 * max_thrust
+        b3 = np.stack([obs[:, 15 + 15 * i + np.array([2, 5, 8])] for i in range(n)], axis=1).astype(np.float64)
         force = np.linalg.norm((f[:, :, None] * b3).sum(axis=1), axis=1)
         live = alive.copy()
         thrust.append(f[live] / max_thrust)
