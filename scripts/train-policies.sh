@@ -27,8 +27,9 @@ for what in "$@"; do
       python_m slung_train.export runs/race1o-a/model_5800.pt --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
-      # low-noise fine-tunes with the training gate margin, the last two with the progress
-      # reward measured to the gate openings; pick by evaluation.
+      # low-noise fine-tunes with the training gate margin, the last four with the progress
+      # reward measured to the gate openings (the last two with a lighter crash penalty);
+      # pick by evaluation.
       b=(--max-std 1.0 --entropy-coef 0.005)
       train --task crates/tasks/configs/race3_circle.toml --iterations 300 "${common[@]}" --out runs/race3b-circle --save-interval 50 --no-export "${b[@]}"
       train --task crates/tasks/configs/race3_figure8.toml --init-from runs/race3b-circle/model_299.pt --iterations 300 "${common[@]}" --out runs/race3b-figure8 --save-interval 50 --no-export "${b[@]}"
@@ -36,9 +37,10 @@ for what in "$@"; do
       train --resume runs/race3b-a/model_5200.pt --task configs/race3_margin.toml --iterations 2000 --threads 1 --out runs/race3b-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
       train --resume runs/race3b-b/model_7200.pt --task configs/race3_margin.toml --iterations 2300 --threads 1 --out runs/race3b-c --save-interval 100 --no-export --reset-std 0.15 --max-std 0.3 --entropy-coef 0.0
       train --resume runs/race3b-c/model_9500.pt --task configs/race3_opening.toml --iterations 2900 --threads 1 --out runs/race3o-a --save-interval 100 --no-export --reset-std 0.15 --max-std 0.3 --entropy-coef 0.0
-      train --resume runs/race3o-a/model_12400.pt --task configs/race3_opening.toml --iterations 3000 --threads 1 --out runs/race3o-b --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
-      train --resume runs/race3o-b/model_15400.pt --task configs/race3_opening.toml --iterations 2000 --threads 1 --out runs/race3o-c --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
-      python_m slung_train.export runs/race3o-c/model_17400.pt --out policies/race3.onnx ;;
+      train --resume runs/race3o-a/model_12400.pt --task configs/race3_opening.toml --iterations 2800 --threads 1 --out runs/race3o-b --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
+      train --resume runs/race3o-b/model_15200.pt --task configs/race3_opening_bold.toml --iterations 3000 --threads 1 --out runs/race3o-bold --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
+      train --resume runs/race3o-bold/model_18200.pt --task configs/race3_opening_bold.toml --iterations 1500 --threads 1 --out runs/race3o-bold2 --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
+      python_m slung_train.export runs/race3o-bold2/model_19700.pt --out policies/race3.onnx ;;
     *) echo "unknown policy $what (hover1, hover3, race1, race3)" >&2; exit 2 ;;
   esac
 done
