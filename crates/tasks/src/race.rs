@@ -20,7 +20,7 @@ use slung_dynamics::{Model, State, StateRef};
 
 use crate::config::RaceStartConfig;
 use crate::terms;
-use crate::track::{Crossing, Track};
+use crate::track::{Crossing, Gate, Track};
 use crate::Rng;
 
 /// Observation length for `n` quadrotors (the seed's layout): 15 + 15 n.
@@ -33,7 +33,7 @@ pub const fn obs_dim_gates(n: usize, gates: usize) -> usize {
     obs_dim(n) + 12 * gates.saturating_sub(1)
 }
 
-fn put_corners(gate: &crate::track::Gate, p: glam::DVec3, out: &mut [f32]) {
+fn put_corners(gate: &Gate, p: DVec3, out: &mut [f32]) {
     for (k, c) in gate.corners().iter().enumerate() {
         terms::put3(&mut out[3 * k..3 * k + 3], *c - p);
     }

@@ -265,6 +265,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if not (args.resume or args.init_from):
             raise SystemExit("--reset-std needs --resume or --init-from (use --init-std for a fresh run)")
     init_infos = None
+    init_path = args.init_from  # the checkpoint to load; a grown copy with --grow-obs
     if args.init_from:
         init_dict = torch.load(args.init_from, map_location="cpu", weights_only=False)
         init_infos = (init_dict.get("infos") or {}).get(INFOS_KEY)
@@ -308,9 +309,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             grown = grow_observation(init_dict, env.num_obs)
         except ValueError as e:
             raise SystemExit(str(e)) from None
-        grown_path = out / "init_grown.pt"
-        _atomic_write_bytes(grown_path, lambda tmp: torch.save(grown, tmp))
-        args.init_from_loaded = str(grown_path)
+        init_path = out / "init_grown.pt"
+        _atomic_write_bytes(init_path, lambda tmp: torch.save(grown, tmp))
         init_infos = grown["infos"][INFOS_KEY]
     if init_infos is not None and (init_infos["obs_dim"], init_infos["act_dim"]) != (env.num_obs, env.num_actions):
         raise SystemExit(
@@ -345,9 +345,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos)
     if args.init_from:
-        runner.load(
-            getattr(args, "init_from_loaded", args.init_from), load_cfg={"actor": True, "critic": True}, map_location="cpu"
-        )
+        runner.load(str(init_path), load_cfg={"actor": True, "critic": True}, map_location="cpu")
         if args.grow_obs:
             _fit_new_normalizer_entries(runner, env, int(init_dict["infos"][INFOS_KEY]["obs_dim"]), steps=100)
     if args.resume:
