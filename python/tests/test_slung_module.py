@@ -245,3 +245,12 @@ def test_eval_mode_and_no_auto_reset():
     env.step(hover_actions(env))
     np.testing.assert_array_equal(env.observations(), frozen)  # finished envs stay frozen
     assert np.all(env.rewards() == 0)
+
+
+def test_system_figures_come_from_the_model():
+    """Masses and thrust limit as in reference.md §2: m0 0.5 kg, m_i 0.752 kg, 4 × 8.299 N."""
+    env = slung.VecEnv("race3", num_envs=1, threads=1)
+    assert env.total_mass_kg == pytest.approx(0.5 + 3 * 0.752)
+    assert env.max_quad_thrust_n == pytest.approx(4 * 8.299)
+    assert env.gravity_mps2 == pytest.approx(9.81)
+    assert slung.VecEnv("hover1", num_envs=1, threads=1).total_mass_kg == pytest.approx(1.252)

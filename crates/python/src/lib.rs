@@ -139,6 +139,9 @@ pub struct PyVecEnv {
     num_actions: usize,
     max_episode_length: usize,
     control_dt: f64,
+    total_mass: f64,
+    max_quad_thrust: f64,
+    gravity: f64,
     task_name: String,
     task_spec: String,
     mode: &'static str,
@@ -230,6 +233,10 @@ impl PyVecEnv {
         let num_actions = task.act_dim();
         let max_episode_length = task.max_episode_steps() as usize;
         let control_dt = task.control_dt();
+        let (total_mass, max_quad_thrust, gravity) = {
+            let m = task.model();
+            (m.total_mass(), m.max_collective_thrust(), m.gravity)
+        };
         let task_name = task.name().to_owned();
         let task_spec = task.to_toml().to_owned();
         let cfg = VecEnvConfig {
@@ -255,6 +262,9 @@ impl PyVecEnv {
             num_actions,
             max_episode_length,
             control_dt,
+            total_mass,
+            max_quad_thrust,
+            gravity,
             task_name,
             task_spec,
             mode,
@@ -291,6 +301,24 @@ impl PyVecEnv {
     #[getter]
     fn control_dt(&self) -> f64 {
         self.control_dt
+    }
+
+    /// Total mass of the system, payload and quads [kg].
+    #[getter]
+    fn total_mass_kg(&self) -> f64 {
+        self.total_mass
+    }
+
+    /// Largest collective thrust of one quad [N] (four motors at their limit).
+    #[getter]
+    fn max_quad_thrust_n(&self) -> f64 {
+        self.max_quad_thrust
+    }
+
+    /// Gravitational acceleration [m/s²].
+    #[getter]
+    fn gravity_mps2(&self) -> f64 {
+        self.gravity
     }
 
     /// The task's name.

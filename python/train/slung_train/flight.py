@@ -34,7 +34,6 @@ from onnx.reference import ReferenceEvaluator
 
 import slung
 
-GRAVITY = 9.81
 
 
 def _policy(path: str):
@@ -81,8 +80,8 @@ def fly(policy_path: str, task: str | None, episodes: int, seed: int, seconds: f
     if env.num_obs < 15 + 15 * n:
         raise ValueError(f"{policy_path}: observation of {env.num_obs} values is not a race layout")
     sys_name = cfg.get("system", env.task_name)
-    mass = 0.5 + 0.752 * n  # the seed's payload and quad masses (reference.md §2)
-    max_thrust = 33.196  # N per quad
+    weight = env.total_mass_kg * env.gravity_mps2  # N
+    max_thrust = env.max_quad_thrust_n  # N per quad
     steps = env.max_episode_length if seconds is None else int(round(seconds / env.control_dt))
     obs = np.array(env.reset())
     alive = np.ones(episodes, dtype=bool)
@@ -98,27 +97,25 @@ def fly(policy_path: str, task: str | None, episodes: int, seed: int, seconds: f
         thrust.append(f[live] / max_thrust)
         at_max.append(a[live][:, 3::4] > 0.98)
         align.append(force[live] / np.maximum(f[live].sum(axis=1), 1e-9))
-        net.append(force[live] / (mass * GRAVITY))
+        net.append(force[live] / weight)
         centre, nrm, ya, za = _gate_frame(obs)
         env.step(a)
         new = np.array(env.observations())
-        done = np.asarray(env.terminated(), dtype=bool) | np.asarray(env.truncated(), dtype=bool)
+        terminated = np.asarray(env.terminated(), dtype=bool)
+        done = terminated | np.asarray(env.truncated(), dtype=bool)
         new_centre = new[:, :12].reshape(-1, 4, 3).mean(axis=1)
         # The next gate changed when its corners jumped by more than the payload can move.
         moved = np.linalg.norm(new_centre - centre, axis=1)
         speed = np.maximum(np.linalg.norm(obs[:, 12:15], axis=1), np.linalg.norm(new[:, 12:15], axis=1))
-        for e in np.nonzero(live & ~np.asarray(env.terminated(), dtype=bool) & (moved > speed * env.control_dt + 0.3))[0]:
+        for e in np.nonzero(live & ~terminated & (moved > speed * env.control_dt + 0.3))[0]:
             rel = -centre[e]  # payload relative to the old gate centre, before the step
             v = 0.5 * (obs[e, 12:15] + new[e, 12:15])
             vn = float(v @ nrm[e])
             t = -float(rel @ nrm[e]) / vn if vn > 1e-6 else 0.0
             hit = rel + t * v
-            k = int(gate_idx[e])
-            if k not in passages or len(passages[k]) < episodes:
-                passages.setdefault(k, []).append(
-                    ((step + t / env.control_dt) * env.control_dt, float(np.linalg.norm(v)),
-                     float(hit @ ya[e]), float(hit @ za[e]))
-                )
+            passages.setdefault(int(gate_idx[e]), []).append(
+                (step * env.control_dt + t, float(np.linalg.norm(v)), float(hit @ ya[e]), float(hit @ za[e]))
+            )
             gate_idx[e] += 1
         alive &= ~done
         obs = new
@@ -147,7 +144,7 @@ def fly(policy_path: str, task: str | None, episodes: int, seed: int, seconds: f
         "thrust_at_max": [float(v) for v in mx.mean(axis=0)],
         "thrust_alignment": float(np.concatenate(align).mean()),
         "net_thrust_to_weight": float(np.concatenate(net).mean()),
-        "max_thrust_to_weight": n * max_thrust / (mass * GRAVITY),
+        "max_thrust_to_weight": n * max_thrust / weight,
     }
 
 
