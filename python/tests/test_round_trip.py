@@ -259,3 +259,15 @@ def test_init_from_grows_the_observation(tmp_path):
     assert std.shape == (42,)
     # Corners of the gate after next, metres away: measured, not the placeholder std of 1.
     assert torch.all(std[30:] > 0.0) and not torch.allclose(std[30:], torch.ones(12))
+    # The optimizer carries over: the first layers' Adam moments keep the old columns and start
+    # the new ones at zero (a fresh Adam would move every weight by about the learning rate).
+    parent = torch.load(ckpt, weights_only=False)["optimizer_state_dict"]
+    init = torch.load(out / "init_grown.pt", weights_only=False)["optimizer_state_dict"]
+    firsts = [k for k, v in init["state"].items() if v["exp_avg"].dim() == 2 and v["exp_avg"].shape[1] == 42]
+    assert len(firsts) == 2
+    for k in firsts:
+        for m in ("exp_avg", "exp_avg_sq"):
+            assert torch.equal(init["state"][k][m][:, :30], parent["state"][k][m])
+            assert torch.count_nonzero(init["state"][k][m][:, 30:]) == 0
+        assert init["state"][k]["step"] == parent["state"][k]["step"]
+    assert init["param_groups"][0]["lr"] == parent["param_groups"][0]["lr"]

@@ -168,8 +168,31 @@ def grow_observation(checkpoint: dict, obs_dim: int) -> dict:
                 t = sd[k]
                 sd[k] = torch.cat([t, torch.full((*t.shape[:-1], extra), fill, dtype=t.dtype)], dim=-1)
     grown["infos"][INFOS_KEY]["obs_dim"] = obs_dim
-    grown.pop("optimizer_state_dict", None)
+    _grow_optimizer_state(grown, old, extra)
     return grown
+
+
+def _grow_optimizer_state(checkpoint: dict, old: int, extra: int) -> None:
+    """Grows the Adam moments of the two first layers (actor, critic) in place with zeros for the
+    new inputs, so that training continues with the loaded optimizer (its moments and learning
+    rate) instead of a fresh one, whose first steps move every weight by about the learning rate
+    and can throw a fine-tuned policy off its line. Drops the optimizer state when the layers
+    cannot be told apart (another count of matching tensors)."""
+    opt = checkpoint.get("optimizer_state_dict")
+    if not opt:
+        return
+    first = [
+        s for s in opt.get("state", {}).values()
+        if isinstance(s.get("exp_avg"), torch.Tensor) and s["exp_avg"].dim() == 2 and s["exp_avg"].shape[1] == old
+    ]
+    hidden = {int(checkpoint[k]["mlp.0.weight"].shape[0]) for k in ("actor_state_dict", "critic_state_dict")}
+    if len(first) != 2 or any(int(s["exp_avg"].shape[0]) not in hidden for s in first):
+        checkpoint.pop("optimizer_state_dict", None)
+        return
+    for s in first:
+        for k in ("exp_avg", "exp_avg_sq"):
+            t = s[k]
+            s[k] = torch.cat([t, torch.zeros(t.shape[0], extra, dtype=t.dtype)], dim=1)
 
 
 def _fit_new_normalizer_entries(runner: OnPolicyRunner, env: SlungVecEnv, first_new: int, steps: int) -> None:
@@ -220,7 +243,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--steps-per-env", type=int, default=64, help="rollout length per iteration")
     p.add_argument("--mini-batches", type=int, default=4)
     p.add_argument("--gamma", type=float, default=0.99, help="discount factor per control step (the seed's 0.99)")
-    p.add_argument("--lr", type=float, default=1e-3, help="initial learning rate (adaptive KL schedule)")
+    p.add_argument("--lr", type=float, default=None,
+                   help="initial learning rate (adaptive KL schedule; default 1e-3, or with --grow-obs the "
+                        "loaded optimizer's)")
     p.add_argument("--entropy-coef", type=float, default=0.005)
     p.add_argument("--init-std", type=float, default=0.5, help="initial action noise std")
     p.add_argument(
@@ -247,6 +272,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Runs training; returns the summary written to `train_summary.json`."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
+    args.lr_given = args.lr is not None
+    if args.lr is None:
+        args.lr = 1e-3
+    if not args.lr > 0:
+        raise SystemExit(f"--lr must be positive, got {args.lr}")
     command = shlex.join(["python", "-m", "slung_train.train", *argv])
 
     resume_infos = None
@@ -266,6 +296,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             raise SystemExit("--reset-std needs --resume or --init-from (use --init-std for a fresh run)")
     init_infos = None
     init_path = args.init_from  # the checkpoint to load; a grown copy with --grow-obs
+    grown_optimizer = False  # whether that copy carries the (grown) optimizer state
     if args.init_from:
         init_dict = torch.load(args.init_from, map_location="cpu", weights_only=False)
         init_infos = (init_dict.get("infos") or {}).get(INFOS_KEY)
@@ -311,6 +342,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             raise SystemExit(str(e)) from None
         init_path = out / "init_grown.pt"
         _atomic_write_bytes(init_path, lambda tmp: torch.save(grown, tmp))
+        grown_optimizer = grown.get("optimizer_state_dict") is not None
         init_infos = grown["infos"][INFOS_KEY]
     if init_infos is not None and (init_infos["obs_dim"], init_infos["act_dim"]) != (env.num_obs, env.num_actions):
         raise SystemExit(
@@ -345,7 +377,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos)
     if args.init_from:
-        runner.load(str(init_path), load_cfg={"actor": True, "critic": True}, map_location="cpu")
+        # A grown checkpoint keeps its (grown) optimizer state: see `_grow_optimizer_state`.
+        keep_optimizer = grown_optimizer
+        runner.load(str(init_path), load_cfg={"actor": True, "critic": True, "optimizer": keep_optimizer},
+                    map_location="cpu")
+        if keep_optimizer and args.lr_given:
+            runner.alg.learning_rate = args.lr
+            for group in runner.alg.optimizer.param_groups:
+                group["lr"] = args.lr
         if args.grow_obs:
             _fit_new_normalizer_entries(runner, env, int(init_dict["infos"][INFOS_KEY]["obs_dim"]), steps=100)
     if args.resume:
