@@ -144,10 +144,43 @@ pub struct PyVecEnv {
     gravity: f64,
     task_name: String,
     task_spec: String,
+    track: Option<TrackInfo>,
     mode: &'static str,
     auto_reset: bool,
     /// Set when a Rust panic was caught: the env refuses further use.
     poisoned: Option<String>,
+}
+
+/// A race task's resolved track, kept for the `track` getter.
+struct TrackInfo {
+    name: String,
+    start: [f64; 3],
+    arena_min: [f64; 3],
+    arena_max: [f64; 3],
+    /// Per gate: centre [m, world], gate axes (passing x, y, z) [world], opening half size
+    /// [m] (along y, z), frame border width [m].
+    gates: Vec<([f64; 3], [[f64; 3]; 3], [f64; 2], f64)>,
+}
+
+impl TrackInfo {
+    fn new(track: &slung_tasks::track::Track) -> Self {
+        let spec = &track.spec;
+        let gates = track
+            .gates
+            .iter()
+            .map(|g| {
+                let axes = [0, 1, 2].map(|k| g.rotation.col(k).to_array());
+                (g.centre.to_array(), axes, g.half, g.frame)
+            })
+            .collect();
+        Self {
+            name: spec.name.clone(),
+            start: spec.start.position,
+            arena_min: spec.arena.min,
+            arena_max: spec.arena.max,
+            gates,
+        }
+    }
 }
 
 impl PyVecEnv {
@@ -239,6 +272,7 @@ impl PyVecEnv {
         };
         let task_name = task.name().to_owned();
         let task_spec = task.to_toml().to_owned();
+        let track = task.track().map(TrackInfo::new);
         let cfg = VecEnvConfig {
             num_envs,
             seed,
@@ -267,6 +301,7 @@ impl PyVecEnv {
             gravity,
             task_name,
             task_spec,
+            track,
             mode,
             auto_reset,
             poisoned: None,
@@ -319,6 +354,35 @@ impl PyVecEnv {
     #[getter]
     fn gravity_mps2(&self) -> f64 {
         self.gravity
+    }
+
+    /// The race task's track as resolved and validated by Rust, or `None` for a hover task: a
+    /// dict with `name`, `start` (start position [m, world]), `arena_min` / `arena_max` [m],
+    /// and `gates`, in passing order, each a dict with `centre` [m, world], `axes` (the gate's
+    /// x = passing direction, y and z axes as world unit vectors; the opening spans y and z),
+    /// `half_size` (opening half width along y and half height along z [m]) and `frame`
+    /// (border width [m]).
+    #[getter]
+    fn track<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(t) = &self.track else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("name", &t.name)?;
+        d.set_item("start", t.start.to_vec())?;
+        d.set_item("arena_min", t.arena_min.to_vec())?;
+        d.set_item("arena_max", t.arena_max.to_vec())?;
+        let mut gates = Vec::with_capacity(t.gates.len());
+        for (centre, axes, half, frame) in &t.gates {
+            let g = PyDict::new(py);
+            g.set_item("centre", centre.to_vec())?;
+            g.set_item("axes", axes.iter().map(|a| a.to_vec()).collect::<Vec<_>>())?;
+            g.set_item("half_size", half.to_vec())?;
+            g.set_item("frame", *frame)?;
+            gates.push(g);
+        }
+        d.set_item("gates", gates)?;
+        Ok(Some(d))
     }
 
     /// The task's name.

@@ -1,0 +1,79 @@
+"""`python -m slung_train.pointmass`: minimum-time point-mass laps, checked against closed forms."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from conftest import REPO, SLUNG_MISSING
+
+pytest.importorskip("slung", reason=SLUNG_MISSING)
+
+import slung  # noqa: E402
+from slung_train import pointmass  # noqa: E402
+
+# A gate 10 m straight above the start, passed upwards (its x axis rotated onto world +z).
+VERTICAL_TRACK = """
+name = "vertical"
+[start]
+position = [0.0, 0.0, 1.0]
+[arena]
+min = [-10.0, -10.0, 0.0]
+max = [10.0, 10.0, 20.0]
+[defaults]
+opening = [1.5, 1.5]
+frame = 0.25
+[[gates]]
+position = [0.0, 0.0, 11.0]
+orientation = [0.7071067811865476, 0.0, -0.7071067811865476, 0.0]
+"""
+
+
+def _vertical_task(tmp_path):
+    track = tmp_path / "vertical.toml"
+    track.write_text(VERTICAL_TRACK)
+    text = (REPO / "crates" / "tasks" / "configs" / "race1.toml").read_text()
+    assert 'track = "split_s"' in text
+    task = tmp_path / "race1_vertical.toml"
+    task.write_text(text.replace('track = "split_s"', f'track = "{track}"'))
+    return task
+
+
+def test_the_track_getter_gives_the_resolved_gates():
+    env = slung.VecEnv("race3", num_envs=1)
+    t = env.track
+    assert t["name"] == "split_s" and len(t["gates"]) == 7 and t["start"] == [-5.0, 4.5, 1.2]
+    g = t["gates"][2]  # yaw -130 deg: passing direction (cos, sin, 0) of it
+    yaw = math.radians(-130.0)
+    assert g["centre"] == [9.2, -4.0, 1.2] and g["half_size"] == [0.75, 0.75]
+    assert g["axes"][0] == pytest.approx([math.cos(yaw), math.sin(yaw), 0.0])
+    assert g["axes"][2] == pytest.approx([0.0, 0.0, 1.0])
+    assert slung.VecEnv("hover1", num_envs=1).track is None
+
+
+def test_straight_climb_takes_the_closed_form_time(tmp_path):
+    """From rest, 10 m straight up to the gate: full thrust upwards, t = sqrt(2 d / (a_max - g))."""
+    prob = pointmass.problem_from_task(str(_vertical_task(tmp_path)))
+    assert prob.twr == pytest.approx(2.70, abs=0.01)
+    r = pointmass.solve(prob, "first", nodes=10, iterations=300)
+    expected = math.sqrt(2 * 10.0 / (prob.a_max - prob.gravity))
+    assert r["max_violation"] < 1e-4
+    # The discretised optimum can only be slower than the continuous one, and only slightly.
+    assert expected * (1 - 1e-3) <= r["time_s"] <= expected * 1.01
+    (q,) = r["passages"]
+    assert q["gate"] == 1 and q["speed_mps"] == pytest.approx((prob.a_max - prob.gravity) * expected, rel=0.02)
+
+
+def test_cli_writes_json_and_refuses_a_hover_task(tmp_path, capsys):
+    out = tmp_path / "pm.json"
+    pointmass.main([str(_vertical_task(tmp_path)), "--lap", "first", "--nodes", "8", "--iterations", "200",
+                    "--through", "centre", "--json", str(out)])
+    r = json.loads(out.read_text())
+    assert r["through"] == "centre" and set(r["laps"]) == {"first"}
+    assert abs(r["laps"]["first"]["passages"][0]["offset_y_m"]) < 1e-3
+    assert "first lap through the centres" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="not a race task"):
+        pointmass.main(["hover1"])
+    with pytest.raises(SystemExit, match="--nodes"):
+        pointmass.main(["race1", "--nodes", "2"])
