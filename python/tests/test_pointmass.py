@@ -63,6 +63,16 @@ def test_straight_climb_takes_the_closed_form_time(tmp_path):
     assert expected * (1 - 1e-3) <= r["time_s"] <= expected * 1.01
     (q,) = r["passages"]
     assert q["gate"] == 1 and q["speed_mps"] == pytest.approx((prob.a_max - prob.gravity) * expected, rel=0.02)
+    # A policy that passed the gate 0.5 s later lost 0.5 s on the only segment; no flying lap
+    # to compare without a second lap.
+    seg = pointmass.compare({"laps": {"first": r}}, {"passages": {"0": {"time_s": r["time_s"] + 0.5}}})
+    assert [row["segment"] for row in seg["first"]] == ["start-1"]
+    assert seg["first"][0]["lost_s"] == pytest.approx(0.5)
+    flying = {"lap": "flying", "passages": [{"gate": 1, "time_s": 1.0}]}
+    assert pointmass.compare({"laps": {"flying": flying}}, {"passages": {"0": {"time_s": 2.0}}}) == {}
+    seg = pointmass.compare({"laps": {"flying": flying}},
+                            {"passages": {"0": {"time_s": 2.0}, "1": {"time_s": 3.5}, "2": {"time_s": 5.0}}})
+    assert seg["flying"] == [{"segment": "1-1", "policy_s": 1.5, "pointmass_s": 1.0, "lost_s": 0.5}]
 
 
 def test_cli_writes_json_and_refuses_a_hover_task(tmp_path, capsys):
@@ -73,6 +83,10 @@ def test_cli_writes_json_and_refuses_a_hover_task(tmp_path, capsys):
     assert r["through"] == "centre" and set(r["laps"]) == {"first"}
     assert abs(r["laps"]["first"]["passages"][0]["offset_y_m"]) < 1e-3
     assert "first lap through the centres" in capsys.readouterr().out
+    bad = tmp_path / "bad.json"
+    bad.write_text("[]")
+    with pytest.raises(SystemExit, match="not a flight JSON"):
+        pointmass.main(["race1", "--compare", str(bad)])
     with pytest.raises(SystemExit, match="not a race task"):
         pointmass.main(["hover1"])
     with pytest.raises(SystemExit, match="--nodes"):

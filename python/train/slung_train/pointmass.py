@@ -18,6 +18,7 @@ discretised problem (a local optimum: the problem is not convex in the durations
 
     python -m slung_train.pointmass race1 --json out.json
     python -m slung_train.pointmass configs/race3_opening.toml --through centre
+    python -m slung_train.pointmass race1 --compare docs/results/flight_race1.json
 """
 
 from __future__ import annotations
@@ -198,6 +199,32 @@ def solve(prob: Problem, lap: str, through_centre: bool = False, nodes: int = 20
     }
 
 
+def compare(result: dict, flight: dict) -> dict:
+    """Per-segment durations [s] of a policy (a `python -m slung_train.flight` result: mean
+    passage times from the start) against the point mass's, for the laps both cover.
+
+    First lap: start to gate 1, then gate k to k + 1. Flying lap: gate 1 to 2, ..., gate G to
+    gate 1, from the policy's second lap (passages G to 2G; skipped when the flight was too short).
+    """
+    times = {int(k): v["time_s"] for k, v in flight["passages"].items()}
+    out = {}
+    for lap, r in result["laps"].items():
+        gates = len(r["passages"])
+        first = 0 if lap == "first" else gates
+        idx = list(range(first, first + gates + (0 if lap == "first" else 1)))
+        if not all(i in times for i in idx):
+            continue
+        t = [times[i] for i in idx]
+        policy = [t[0]] + [b - a for a, b in zip(t, t[1:])] if lap == "first" else [b - a for a, b in zip(t, t[1:])]
+        pm_t = [q["time_s"] for q in r["passages"]]
+        pm = [pm_t[0]] + [b - a for a, b in zip(pm_t, pm_t[1:])]
+        labels = (["start-1"] + [f"{g}-{g + 1}" for g in range(1, gates)]) if lap == "first" else (
+            [f"{g}-{g + 1}" for g in range(1, gates)] + [f"{gates}-1"])
+        out[lap] = [{"segment": lab, "policy_s": a, "pointmass_s": b, "lost_s": a - b}
+                    for lab, a, b in zip(labels, policy, pm)]
+    return out
+
+
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(prog="python -m slung_train.pointmass", description=__doc__.split("\n\n")[0])
     p.add_argument("task", help="race task: built-in name (race1, race3, ...) or task TOML path")
@@ -208,8 +235,19 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--iterations", type=int, default=1500,
                    help="L-BFGS iterations per penalty stage (fewer stop in worse local optima: 300 gave 6.53 s "
                         "instead of 6.19 s on race1's first lap)")
+    p.add_argument("--compare", default=None, metavar="FLIGHT_JSON",
+                   help="a `python -m slung_train.flight --json` result: print where the policy loses time, "
+                        "segment by segment")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the result as JSON")
     args = p.parse_args(argv)
+    flight = None
+    if args.compare:
+        try:
+            with open(args.compare) as f:
+                flight = json.load(f)
+            flight["passages"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise SystemExit(f"--compare {args.compare}: not a flight JSON ({e})") from None
     if args.nodes < 4:
         raise SystemExit(f"--nodes must be at least 4, got {args.nodes}")
     if args.iterations < 1:
@@ -228,6 +266,15 @@ def main(argv: list[str] | None = None) -> dict:
         for q in r["passages"]:
             print(f"  {q['gate']:>4} {q['time_s']:>10.3f} {q['speed_mps']:>12.2f} {q['offset_y_m']:>13.2f} "
                   f"{q['offset_z_m']:>13.2f}")
+    if flight is not None:
+        result["compare"] = {"flight": args.compare, "policy": flight.get("policy"), "segments": compare(result, flight)}
+        for lap, rows in result["compare"]["segments"].items():
+            print(f"  {lap} lap, segment by segment: {flight.get('policy')} against the point mass")
+            print("  segment   policy [s]  point mass [s]  lost [s]")
+            for row in rows:
+                print(f"  {row['segment']:>7} {row['policy_s']:>12.3f} {row['pointmass_s']:>15.3f} {row['lost_s']:>9.3f}")
+            print(f"  {'total':>7} {sum(r['policy_s'] for r in rows):>12.3f} {sum(r['pointmass_s'] for r in rows):>15.3f} "
+                  f"{sum(r['lost_s'] for r in rows):>9.3f}")
     if args.json:
         tmp = f"{args.json}.tmp"
         with open(tmp, "w") as f:
