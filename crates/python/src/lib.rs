@@ -157,9 +157,19 @@ struct TrackInfo {
     start: [f64; 3],
     arena_min: [f64; 3],
     arena_max: [f64; 3],
-    /// Per gate: centre [m, world], gate axes (passing x, y, z) [world], opening half size
-    /// [m] (along y, z), frame border width [m].
-    gates: Vec<([f64; 3], [[f64; 3]; 3], [f64; 2], f64)>,
+    gates: Vec<GateInfo>,
+}
+
+/// One gate of [`TrackInfo`].
+struct GateInfo {
+    /// Centre of the opening [m, world].
+    centre: [f64; 3],
+    /// Gate axes as world unit vectors: x (passing direction), y, z.
+    axes: [[f64; 3]; 3],
+    /// Opening half size along the gate's y and z [m].
+    half: [f64; 2],
+    /// Frame border width [m].
+    frame: f64,
 }
 
 impl TrackInfo {
@@ -168,9 +178,11 @@ impl TrackInfo {
         let gates = track
             .gates
             .iter()
-            .map(|g| {
-                let axes = [0, 1, 2].map(|k| g.rotation.col(k).to_array());
-                (g.centre.to_array(), axes, g.half, g.frame)
+            .map(|g| GateInfo {
+                centre: g.centre.to_array(),
+                axes: [0, 1, 2].map(|k| g.rotation.col(k).to_array()),
+                half: g.half,
+                frame: g.frame,
             })
             .collect();
         Self {
@@ -373,12 +385,15 @@ impl PyVecEnv {
         d.set_item("arena_min", t.arena_min.to_vec())?;
         d.set_item("arena_max", t.arena_max.to_vec())?;
         let mut gates = Vec::with_capacity(t.gates.len());
-        for (centre, axes, half, frame) in &t.gates {
+        for gate in &t.gates {
             let g = PyDict::new(py);
-            g.set_item("centre", centre.to_vec())?;
-            g.set_item("axes", axes.iter().map(|a| a.to_vec()).collect::<Vec<_>>())?;
-            g.set_item("half_size", half.to_vec())?;
-            g.set_item("frame", *frame)?;
+            g.set_item("centre", gate.centre.to_vec())?;
+            g.set_item(
+                "axes",
+                gate.axes.iter().map(|a| a.to_vec()).collect::<Vec<_>>(),
+            )?;
+            g.set_item("half_size", gate.half.to_vec())?;
+            g.set_item("frame", gate.frame)?;
             gates.push(g);
         }
         d.set_item("gates", gates)?;
