@@ -7,11 +7,12 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use slung_policy_runtime::Policy;
 
+/// A fixture of the checkout under test (`CARGO_MANIFEST_DIR` as cargo sets it at run time,
+/// else as at compile time).
 fn fixture(name: &str) -> String {
-    format!(
-        "{}/../../python/fixtures/{name}",
-        env!("CARGO_MANIFEST_DIR")
-    )
+    let crate_dir = std::env::var("CARGO_MANIFEST_DIR")
+        .unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").to_owned());
+    format!("{crate_dir}/../../python/fixtures/{name}")
 }
 
 fn bench(c: &mut Criterion) {

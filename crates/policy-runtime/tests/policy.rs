@@ -8,8 +8,13 @@ use slung_policy_runtime::{BatchDim, Policy, PolicyError};
 
 const TOL: f32 = 1e-5;
 
+/// A fixture of the checkout under test. `cargo test` sets `CARGO_MANIFEST_DIR` when it runs
+/// the binary too; reading it then (not only at compile time) keeps a test binary reused from a
+/// shared target dir, built in another checkout, pointing at this checkout's fixtures.
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    let crate_dir =
+        std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into());
+    PathBuf::from(crate_dir)
         .join("../../python/fixtures")
         .join(name)
 }
