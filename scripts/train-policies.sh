@@ -20,16 +20,19 @@ for what in "$@"; do
     race1)
       # Split-S directly, distributed init + curriculum on (built-in race1), action noise std ≤ 1;
       # then low-noise fine-tunes with the training gate margin, the second with the progress
-      # reward measured to the gate openings; pick by evaluation.
+      # reward measured to the gate openings; then a warm start observing the next two gates
+      # (grown observation, optimizer kept); pick by evaluation.
       train --task crates/tasks/configs/race1.toml --iterations 4601 "${common[@]}" --out runs/race1b-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005
       train --resume runs/race1b-a/model_4600.pt --task configs/race1_margin.toml --iterations 300 --threads 1 --out runs/race1b-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
       train --resume runs/race1b-b/model_4900.pt --task configs/race1_opening.toml --iterations 900 --threads 1 --out runs/race1o-a --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      python_m slung_train.export runs/race1o-a/model_5800.pt --out policies/race1.onnx ;;
+      train --init-from runs/race1o-a/model_5800.pt --grow-obs --task configs/race1_opening2.toml --iterations 3701 "${common[@]}" --out runs/race1g2-o --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
+      python_m slung_train.export runs/race1g2-o/model_3700.pt --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last four with the progress
-      # reward measured to the gate openings (the last two with a lighter crash penalty);
-      # pick by evaluation.
+      # reward measured to the gate openings (the last two with a lighter crash penalty); then
+      # a warm start observing the next two gates (grown observation, optimizer kept); pick by
+      # evaluation.
       b=(--max-std 1.0 --entropy-coef 0.005)
       train --task crates/tasks/configs/race3_circle.toml --iterations 300 "${common[@]}" --out runs/race3b-circle --save-interval 50 --no-export "${b[@]}"
       train --task crates/tasks/configs/race3_figure8.toml --init-from runs/race3b-circle/model_299.pt --iterations 300 "${common[@]}" --out runs/race3b-figure8 --save-interval 50 --no-export "${b[@]}"
@@ -40,7 +43,8 @@ for what in "$@"; do
       train --resume runs/race3o-a/model_12400.pt --task configs/race3_opening.toml --iterations 2800 --threads 1 --out runs/race3o-b --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
       train --resume runs/race3o-b/model_15200.pt --task configs/race3_opening_bold.toml --iterations 3000 --threads 1 --out runs/race3o-bold --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
       train --resume runs/race3o-bold/model_18200.pt --task configs/race3_opening_bold.toml --iterations 1500 --threads 1 --out runs/race3o-bold2 --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
-      python_m slung_train.export runs/race3o-bold2/model_19700.pt --out policies/race3.onnx ;;
+      train --init-from runs/race3o-bold2/model_19700.pt --grow-obs --task configs/race3_opening_bold2g.toml --iterations 11101 "${common[@]}" --out runs/race3g2-a --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
+      python_m slung_train.export runs/race3g2-a/model_11100.pt --out policies/race3.onnx ;;
     *) echo "unknown policy $what (hover1, hover3, race1, race3)" >&2; exit 2 ;;
   esac
 done
