@@ -168,9 +168,14 @@ def solve(prob: Problem, lap: str, through_centre: bool = False, nodes: int = 20
     # Phase 1, durations fixed at the guess: the least-effort trajectory through the gates, a
     # smooth start that keeps phase 2 near the natural order of turns (no loops).
     minimise([q for q in params if q is not log_t], lambda: 1e3 * terms()[1] + 1e-4 * (u * u).sum(), 300)
+
+    def lap_time_plus_penalty(weight: float) -> torch.Tensor:
+        t, pen, *_ = terms()
+        return t.sum() + weight * pen
+
     # Phase 2: durations free; the gate penalty's weight grows until the violation is negligible.
     for weight in (1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7):
-        minimise(params, lambda: terms()[0].sum() + weight * terms()[1], iterations)
+        minimise(params, lambda: lap_time_plus_penalty(weight), iterations)  # noqa: B023 (called here)
 
     with torch.no_grad():
         t, pen, ends_p, ends_v, local, p0, v0 = terms()
