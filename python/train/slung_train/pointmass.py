@@ -70,7 +70,7 @@ def problem_from_task(task: str) -> Problem:
 
 
 def _rollout(p0, v0, dts, u, a_max, g):
-    """Positions and velocities at the segment ends, and the node positions [m, world].
+    """Positions and velocities [m, m/s, world] at the segment ends.
 
     `dts` (K,) step length per segment [s]; `u` (K, N, 3) unbounded controls. Exact for
     piecewise-constant accelerations; vectorised over the nodes of a segment."""
@@ -78,17 +78,15 @@ def _rollout(p0, v0, dts, u, a_max, g):
     acc = a_max * torch.tanh(norm) * u / norm
     acc = acc - torch.tensor([0.0, 0.0, g], dtype=u.dtype)
     p, v = p0, v0
-    ends_p, ends_v, nodes = [], [], [p0[None]]
+    ends_p, ends_v = [], []
     for k in range(u.shape[0]):
         dt, a = dts[k], acc[k]
         cum = torch.cumsum(a, 0)
         step = v * dt + dt * dt * (cum - a) + 0.5 * dt * dt * a
-        pos = p + torch.cumsum(step, 0)
-        nodes.append(pos)
-        p, v = pos[-1], v + dt * cum[-1]
+        p, v = p + step.sum(0), v + dt * cum[-1]
         ends_p.append(p)
         ends_v.append(v)
-    return torch.stack(ends_p), torch.stack(ends_v), torch.cat(nodes)
+    return torch.stack(ends_p), torch.stack(ends_v)
 
 
 def _gate_violation(prob: Problem, order: list[int], ends_p, ends_v, through_centre: bool):
@@ -146,7 +144,7 @@ def solve(prob: Problem, lap: str, through_centre: bool = False, nodes: int = 20
     def terms():
         p0, v0 = start_state()
         t = torch.exp(log_t)
-        ends_p, ends_v, traj = _rollout(p0, v0, t / nodes, u, prob.a_max, prob.gravity)
+        ends_p, ends_v = _rollout(p0, v0, t / nodes, u, prob.a_max, prob.gravity)
         off_plane, outside, backwards, local = _gate_violation(prob, order, ends_p, ends_v, through_centre)
         pen = (off_plane**2).sum() + (outside**2).sum() + (backwards**2).sum()
         if lap == "flying":
@@ -250,9 +248,10 @@ def main(argv: list[str] | None = None) -> dict:
         try:
             with open(args.compare) as f:
                 flight = json.load(f)
-            flight["passages"]
-        except (OSError, ValueError, KeyError, TypeError) as e:
-            raise SystemExit(f"--compare {args.compare}: not a flight JSON ({e})") from None
+        except (OSError, ValueError) as e:
+            raise SystemExit(f"--compare {args.compare}: cannot read it ({e})") from None
+        if not isinstance(flight, dict) or not isinstance(flight.get("passages"), dict):
+            raise SystemExit(f"--compare {args.compare}: not a flight JSON (no `passages`)")
     if args.nodes < 4:
         raise SystemExit(f"--nodes must be at least 4, got {args.nodes}")
     if args.iterations < 1:

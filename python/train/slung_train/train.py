@@ -378,10 +378,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos)
     if args.init_from:
         # A grown checkpoint keeps its (grown) optimizer state: see `_grow_optimizer_state`.
-        keep_optimizer = grown_optimizer
-        runner.load(str(init_path), load_cfg={"actor": True, "critic": True, "optimizer": keep_optimizer},
+        runner.load(str(init_path), load_cfg={"actor": True, "critic": True, "optimizer": grown_optimizer},
                     map_location="cpu")
-        if keep_optimizer and args.lr_given:
+        if grown_optimizer and args.lr_given:
             runner.alg.learning_rate = args.lr
             for group in runner.alg.optimizer.param_groups:
                 group["lr"] = args.lr
