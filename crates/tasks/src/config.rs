@@ -288,6 +288,11 @@ pub struct RaceConfig {
     /// reward, default) or the nearest point of its opening.
     #[serde(default)]
     pub progress_to: ProgressTarget,
+    /// What a gate passage credits: nothing beyond the distances on either side (the seed's
+    /// reward, default), or the change of target, so that a lap is worth the same progress
+    /// whatever the line (see [`ProgressAtPassage`]).
+    #[serde(default)]
+    pub progress_at_passage: ProgressAtPassage,
     /// How many gates ahead the observation shows, 1 to 4: the next gate (the seed's
     /// observation, default) and the gates after it, appended (see [`crate::race`]).
     #[serde(default = "d_observe_gates")]
@@ -309,6 +314,27 @@ pub enum ProgressTarget {
     /// margin in training episodes. Progress is zero for moving within the opening, so the
     /// reward does not pull the line towards the centre and a policy may cut corners.
     Opening,
+}
+
+/// How the race progress reward treats the switch of target when a gate is passed.
+///
+/// With `Restart` the distance is measured anew to the next gate: the step's progress is
+/// `d_k(a) − d_k(x) + d_{k+1}(x) − d_{k+1}(b)` for a passage at `x` between the substep states
+/// `a` and `b`. Summed over a lap this is `Σ_k d_{k+1}(x_k)`, the distance from each crossing point
+/// to the next gate's target, so a line that crosses each gate far from the next one earns more
+/// (for instance the split-S crossed high then low). With `Continuous` the step's progress is
+/// `d_k(a) + ℓ_k − d_{k+1}(b)` with the fixed length `ℓ_k = d_{k+1}(c_k)` from gate k's centre
+/// `c_k` to the next target: progress is then the difference of the potential
+/// `Φ = −d_next(p) − Σ ℓ over the gates left`, every lap is worth `Σ_k ℓ_k` whatever the line, and
+/// crossing a gate nearer the next one is credited at the passage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProgressAtPassage {
+    /// Measure anew from the crossing point (seed §2.2.2, default).
+    #[default]
+    Restart,
+    /// Credit the change of target against the fixed centre-to-target length: a potential.
+    Continuous,
 }
 
 fn d_proximity() -> f64 {

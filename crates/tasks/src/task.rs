@@ -7,7 +7,7 @@ use std::path::Path;
 use glam::DVec3;
 use slung_dynamics::{Input, Model, Scratch, StateRef};
 
-use crate::config::{ProgressTarget, RaceConfig, TaskConfig, TaskKindConfig, TrackChoice};
+use crate::config::{ProgressAtPassage, ProgressTarget, RaceConfig, TaskConfig, TaskKindConfig, TrackChoice};
 use crate::race::{self, Disturbance, GateEvent};
 use crate::terms::{self, Crash, CrashKind};
 use crate::track::Track;
@@ -534,7 +534,13 @@ impl Task {
                         }
                         ep.next_gate = ((target + 1) % track.len()) as u32;
                         let next = ep.next_gate as usize;
-                        progress += dist(next, cross) - dist(next, b);
+                        progress += match rc.progress_at_passage {
+                            ProgressAtPassage::Restart => dist(next, cross) - dist(next, b),
+                            ProgressAtPassage::Continuous => {
+                                dist(target, cross) + dist(next, track.gates[target].centre)
+                                    - dist(next, b)
+                            }
+                        };
                     }
                     GateEvent::None => progress += dist(target, a) - dist(target, b),
                 }

@@ -285,6 +285,58 @@ fn progress_to_opening_rewards_any_line_through_the_opening() {
     assert!(r_opening > r_centre, "{gained:?}");
 }
 
+/// `progress_at_passage = "continuous"` credits the switch of target at a gate passage against
+/// the fixed length from the passed gate's centre to the next target, so the step's progress is
+/// `d_0(a) + ℓ − d_1(b)` for both targets; the default keeps the seed's `d_0(a) − d_0(x) + d_1(x) −
+/// d_1(b)`. Crossing nearer the next gate therefore earns more with "continuous", the same with
+/// the default (up to where the step ends).
+#[test]
+fn continuous_progress_credits_the_change_of_target_at_a_passage() {
+    let base = slung_tasks::builtin_toml("race1").unwrap();
+    let bad = base.replace(
+        "proximity_m = 0.4",
+        "proximity_m = 0.4\nprogress_at_passage = \"jump\"",
+    );
+    let err = Task::from_toml_str(&bad, "t").unwrap_err().to_string();
+    assert!(err.contains("progress_at_passage") || err.contains("jump"), "{err}");
+    for target in ["centre", "opening"] {
+        let mut rewards = Vec::new();
+        for passage in ["restart", "continuous"] {
+            let text = base.replace(
+                "proximity_m = 0.4",
+                &format!(
+                    "proximity_m = 0.4\nprogress_to = \"{target}\"\nprogress_at_passage = \"{passage}\""
+                ),
+            );
+            let task = Task::from_toml_str(&text, "t").unwrap();
+            let track = task.track().unwrap();
+            let (g0, g1) = (track.gates[0], track.gates[1]);
+            let d = |g: &slung_tasks::track::Gate, p: DVec3| match target {
+                "centre" => (p - g.centre).length(),
+                _ => g.distance_to_opening(p, 0.0),
+            };
+            for side in [0.0, 0.5] {
+                // 0.1 m before gate 0's plane (passing +x), `side` m off its centre, at 10 m/s.
+                let p0 = g0.centre - 0.1 * DVec3::X + side * DVec3::Y;
+                let (s, ep, out) = coast(&task, p0, 10.0, false);
+                assert_eq!(ep.gates_passed, 1, "{target} {passage}");
+                let p1 = StateRef::new(&s, task.model().layout()).payload_position();
+                let cross = p0 + (g0.centre.x - p0.x) / (p1.x - p0.x) * (p1 - p0);
+                let want = match passage {
+                    "restart" => d(&g0, p0) - d(&g0, cross) + d(&g1, cross) - d(&g1, p1),
+                    _ => d(&g0, p0) + d(&g1, g0.centre) - d(&g1, p1),
+                };
+                // The path is straight to ~1e-4 m over the step; the crossing point with it.
+                assert!((out.reward - want).abs() < 1e-3, "{target} {passage}: {} vs {want}", out.reward);
+                rewards.push(out.reward);
+            }
+        }
+        // Same two flights: the continuous credit differs from the restart one by the change
+        // of target, which depends on where the gate was crossed.
+        assert!((rewards[2] - rewards[0]).abs() > 1e-3 || (rewards[3] - rewards[1]).abs() > 1e-3);
+    }
+}
+
 /// `observe_gates = 2` appends the corners of the gate after the next one (wrapping at the last
 /// gate) and leaves the seed's 15 + 15 n values as they are; out-of-range values are refused.
 #[test]
