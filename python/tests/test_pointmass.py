@@ -91,3 +91,25 @@ def test_cli_writes_json_and_refuses_a_hover_task(tmp_path, capsys):
         pointmass.main(["hover1"])
     with pytest.raises(SystemExit, match="--nodes"):
         pointmass.main(["race1", "--nodes", "2"])
+
+
+def test_lap_progress_under_the_seed_credit_depends_on_the_line():
+    """Σ_k d_{k+1}(x_k): crossing the split-S's first gate (gate 4) low, nearer gate 5 below it,
+    earns less progress under the seed's passage credit than crossing at its centre; the
+    continuous credit's lap is the centre line's for every line."""
+    prob = pointmass.problem_from_task("race1")
+    c = prob.centres[3]
+    assert pointmass.distance_to_opening(prob, 3, c) == 0.0
+    assert pointmass.distance_to_opening(prob, 3, c + prob.axes[3][0]) == pytest.approx(1.0)
+    # 1 m outside the opening's edge in its plane: 1 m from the rectangle.
+    assert pointmass.distance_to_opening(prob, 3, c + (prob.half[3][0] + 1.0) * prob.axes[3][1]) == pytest.approx(1.0)
+    centres = {k: (0.0, 0.0) for k in range(len(prob.centres))}
+    low = dict(centres)
+    low[3] = (0.0, -0.75)
+    assert pointmass.lap_progress(prob, low) < pointmass.lap_progress(prob, centres) - 0.3
+    flying = {"lap": "flying", "passages": [{"gate": k + 1, "offset_y_m": 0.0, "offset_z_m": -0.75 if k == 3 else 0.0}
+                                            for k in range(7)]}
+    policy = {"passages": {str(i): {"offset_y_m": 0.0, "offset_z_m": 0.0} for i in range(14)}}
+    p = pointmass.compare_progress(prob, {"laps": {"flying": flying}}, policy)
+    assert p["policy_m"] == pytest.approx(p["continuous_m"]) and p["pointmass_m"] < p["policy_m"]
+    assert pointmass.compare_progress(prob, {"laps": {"flying": flying}}, {"passages": {"0": {}}}) is None

@@ -220,6 +220,10 @@ def test_scan_evaluates_and_reuses_reports(run, capsys):
     assert "best: " in capsys.readouterr().out
     with pytest.raises(SystemExit, match="no model_N.pt"):
         scan.main([str(run["out"]), "--from", "99"])
+    # A failing eval (here: a task file that is not there) stops the scan with eval's own error.
+    with pytest.raises(SystemExit, match=r"failed \(exit 1\):\n.*no_such_task.toml"):
+        scan.main([str(run["out"]), "--every", "1", "--episodes", "2", "--slung", str(slung_bin()),
+                   "--task", str(run["out"] / "no_such_task.toml")])
 
 
 def test_init_from_grows_the_observation(tmp_path):

@@ -228,6 +228,43 @@ def compare(result: dict, flight: dict) -> dict:
     return out
 
 
+def distance_to_opening(prob: Problem, k: int, p: torch.Tensor) -> float:
+    """Distance [m] of a point to gate k's opening rectangle (zero inside it), as the race task's
+    `progress_to = "opening"` measures it in eval (no training margin)."""
+    local = prob.axes[k] @ (p - prob.centres[k])
+    outside = torch.relu(local[1:].abs() - prob.half[k])
+    return float(torch.sqrt(local[0] ** 2 + (outside ** 2).sum()))
+
+
+def lap_progress(prob: Problem, offsets: dict[int, tuple[float, float]]) -> float:
+    """Progress [m] a flying lap earns under the seed's passage credit (`progress_at_passage =
+    "restart"`) with `progress_to = "opening"`: Σ_k d_{k+1}(x_k), from each gate's crossing point
+    x_k (offsets y, z [m] in gate k's frame, for every gate index k) to the next opening. Under
+    `"continuous"` every line earns `lap_progress` of the centres."""
+    gates = len(prob.centres)
+    total = 0.0
+    for k in range(gates):
+        oy, oz = offsets[k]
+        x = prob.centres[k] + oy * prob.axes[k][1] + oz * prob.axes[k][2]
+        total += distance_to_opening(prob, (k + 1) % gates, x)
+    return total
+
+
+def compare_progress(prob: Problem, result: dict, flight: dict) -> dict | None:
+    """The flying lap's progress [m] under the seed's passage credit for the point mass's line and
+    the policy's (its second lap's mean crossing points), and what any line earns under the
+    continuous credit; None without a flying lap or a policy's second lap."""
+    gates = len(prob.centres)
+    flying = result["laps"].get("flying")
+    passages = {int(k): v for k, v in flight["passages"].items()}
+    if flying is None or not all(i in passages for i in range(gates, 2 * gates)):
+        return None
+    pm = {q["gate"] - 1: (q["offset_y_m"], q["offset_z_m"]) for q in flying["passages"]}
+    policy = {i - gates: (passages[i]["offset_y_m"], passages[i]["offset_z_m"]) for i in range(gates, 2 * gates)}
+    return {"pointmass_m": lap_progress(prob, pm), "policy_m": lap_progress(prob, policy),
+            "continuous_m": lap_progress(prob, {k: (0.0, 0.0) for k in range(gates)})}
+
+
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(prog="python -m slung_train.pointmass", description=__doc__.split("\n\n")[0])
     p.add_argument("task", help="race task: built-in name (race1, race3, ...) or task TOML path")
@@ -279,6 +316,12 @@ def main(argv: list[str] | None = None) -> dict:
                 print(f"  {row['segment']:>7} {row['policy_s']:>12.3f} {row['pointmass_s']:>15.3f} {row['lost_s']:>9.3f}")
             print(f"  {'total':>7} {sum(r['policy_s'] for r in rows):>12.3f} {sum(r['pointmass_s'] for r in rows):>15.3f} "
                   f"{sum(r['lost_s'] for r in rows):>9.3f}")
+        progress = compare_progress(prob, result, flight)
+        if progress is not None:
+            result["compare"]["flying_lap_progress"] = progress
+            print(f"  progress per flying lap with the seed's passage credit (to the openings): point mass "
+                  f"{progress['pointmass_m']:.2f} m, policy {progress['policy_m']:.2f} m; any line with "
+                  f"progress_at_passage = \"continuous\": {progress['continuous_m']:.2f} m")
     if args.json:
         tmp = f"{args.json}.tmp"
         with open(tmp, "w") as f:

@@ -65,7 +65,9 @@ def evaluate(ckpt: Path, out_dir: Path, slung: str, episodes: int, seed: int, ta
     cmd = [slung, "eval", "--policy", str(onnx), "--episodes", str(episodes), "--seed", str(seed), "--json", str(report)]
     if task is not None:
         cmd += ["--task", task]
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"{ckpt}: `{' '.join(cmd)}` failed (exit {done.returncode}):\n{done.stderr.strip()}")
     return json.loads(report.read_text())
 
 
