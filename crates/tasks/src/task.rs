@@ -7,7 +7,9 @@ use std::path::Path;
 use glam::DVec3;
 use slung_dynamics::{Input, Model, Scratch, StateRef};
 
-use crate::config::{ProgressAtPassage, ProgressTarget, RaceConfig, TaskConfig, TaskKindConfig, TrackChoice};
+use crate::config::{
+    ProgressAtPassage, ProgressTarget, RaceConfig, TaskConfig, TaskKindConfig, TrackChoice,
+};
 use crate::race::{self, Disturbance, GateEvent};
 use crate::terms::{self, Crash, CrashKind};
 use crate::track::Track;

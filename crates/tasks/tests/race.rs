@@ -298,7 +298,10 @@ fn continuous_progress_credits_the_change_of_target_at_a_passage() {
         "proximity_m = 0.4\nprogress_at_passage = \"jump\"",
     );
     let err = Task::from_toml_str(&bad, "t").unwrap_err().to_string();
-    assert!(err.contains("progress_at_passage") || err.contains("jump"), "{err}");
+    assert!(
+        err.contains("progress_at_passage") || err.contains("jump"),
+        "{err}"
+    );
     for target in ["centre", "opening"] {
         let mut rewards = Vec::new();
         for passage in ["restart", "continuous"] {
@@ -327,7 +330,11 @@ fn continuous_progress_credits_the_change_of_target_at_a_passage() {
                     _ => d(&g0, p0) + d(&g1, g0.centre) - d(&g1, p1),
                 };
                 // The path is straight to ~1e-4 m over the step; the crossing point with it.
-                assert!((out.reward - want).abs() < 1e-3, "{target} {passage}: {} vs {want}", out.reward);
+                assert!(
+                    (out.reward - want).abs() < 1e-3,
+                    "{target} {passage}: {} vs {want}",
+                    out.reward
+                );
                 rewards.push(out.reward);
             }
         }
