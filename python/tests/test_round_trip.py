@@ -203,6 +203,27 @@ def test_std_bound_and_reset(run, tmp_path):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "y"), "--max-std", "0"])
 
 
+def test_fixed_schedule_keeps_the_given_rate_on_resume(run, tmp_path):
+    """--schedule fixed --lr R: the resumed optimizer steps at R (not the loaded rate) and keeps it;
+    the adaptive rule would have moved it by a factor 1.5 at every mini-batch."""
+    ckpt = run["out"] / "model_1.pt"
+    loaded = torch.load(ckpt, weights_only=False)["optimizer_state_dict"]["param_groups"][0]["lr"]
+    out = tmp_path / "fixed"
+    summary = slung_train.main(["--resume", str(ckpt), "--iterations", "2", "--out", str(out), "--envs", "8",
+                                "--steps-per-env", "16", "--threads", "1", "--no-export", "--schedule", "fixed",
+                                "--lr", "3e-6"])
+    assert loaded != 3e-6
+    saved = torch.load(out / "model_3.pt", weights_only=False)
+    assert [g["lr"] for g in saved["optimizer_state_dict"]["param_groups"]] == [3e-6]
+    assert summary["final_learning_rate"] == 3e-6
+    algo = saved["infos"]["slung"]["train_cfg"]["algorithm"]
+    assert algo["schedule"] == "fixed" and algo["learning_rate"] == 3e-6
+    with pytest.raises(SystemExit, match="--schedule fixed needs --lr"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "x"), "--schedule", "fixed"])
+    with pytest.raises(SystemExit, match="--desired-kl must be positive"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "y"), "--desired-kl", "0"])
+
+
 def test_scan_evaluates_and_reuses_reports(run, capsys):
     from conftest import slung_bin
 

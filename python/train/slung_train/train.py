@@ -58,8 +58,8 @@ def make_train_cfg(args: argparse.Namespace) -> dict[str, Any]:
             "max_grad_norm": 1.0,
             "optimizer": "adam",
             "use_clipped_value_loss": True,
-            "schedule": "adaptive",
-            "desired_kl": 0.01,
+            "schedule": args.schedule,
+            "desired_kl": args.desired_kl,
             "normalize_advantage_per_mini_batch": False,
             "rnd_cfg": None,
             "symmetry_cfg": None,
@@ -246,6 +246,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--lr", type=float, default=None,
                    help="initial learning rate (adaptive KL schedule; default 1e-3, or with --grow-obs the "
                         "loaded optimizer's)")
+    p.add_argument(
+        "--schedule",
+        choices=["adaptive", "fixed"],
+        default="adaptive",
+        help="learning-rate schedule: rsl-rl's adaptive KL rule (default; it divides or multiplies the rate by "
+        "1.5 per mini-batch to keep the KL near --desired-kl, within [1e-5, 1e-2]) or the --lr fixed. With a "
+        "small action std even 1e-5 moves the policy past twice the desired KL, so the adaptive rule sits "
+        "at its floor; a fixed smaller rate steps less",
+    )
+    p.add_argument("--desired-kl", type=float, default=0.01, help="KL target of the adaptive schedule")
     p.add_argument("--entropy-coef", type=float, default=0.005)
     p.add_argument("--init-std", type=float, default=0.5, help="initial action noise std")
     p.add_argument(
@@ -287,6 +297,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise SystemExit("--grow-obs needs --init-from")
     if not 0.0 < args.gamma <= 1.0:
         raise SystemExit(f"--gamma must be in (0, 1], got {args.gamma}")
+    if not args.desired_kl > 0:
+        raise SystemExit(f"--desired-kl must be positive, got {args.desired_kl}")
+    if args.schedule == "fixed" and not args.lr_given:
+        raise SystemExit("--schedule fixed needs --lr (the rate to keep)")
     if args.max_std is not None and not args.max_std > 0:
         raise SystemExit(f"--max-std must be positive, got {args.max_std}")
     if args.reset_std is not None:
@@ -390,6 +404,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         runner.load(args.resume, map_location="cpu")
         # rsl-rl stores the last finished iteration; continue after it.
         runner.current_learning_iteration = int(resume_dict["iter"]) + 1
+        if args.lr_given:
+            # The loaded optimizer carries its last rate; the adaptive rule would overwrite it at the
+            # first mini-batch, a fixed schedule never would.
+            runner.alg.learning_rate = args.lr
+            for group in runner.alg.optimizer.param_groups:
+                group["lr"] = args.lr
     if args.reset_std is not None:
         _set_action_std(runner, args.reset_std)
     start_it = runner.current_learning_iteration
