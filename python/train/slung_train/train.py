@@ -133,6 +133,13 @@ class SlungRunner(OnPolicyRunner):
         self.logger.save_model(path, self.current_learning_iteration)
 
 
+def _set_learning_rate(runner: OnPolicyRunner, lr: float) -> None:
+    """Sets the rate PPO steps at now and the one its schedule starts from."""
+    runner.alg.learning_rate = lr
+    for group in runner.alg.optimizer.param_groups:
+        group["lr"] = lr
+
+
 def _set_action_std(runner: OnPolicyRunner, std: float) -> None:
     """Sets the actor's Gaussian action std (every action dimension) to `std`."""
     dist = runner.alg.actor.distribution
@@ -244,8 +251,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--mini-batches", type=int, default=4)
     p.add_argument("--gamma", type=float, default=0.99, help="discount factor per control step (the seed's 0.99)")
     p.add_argument("--lr", type=float, default=None,
-                   help="initial learning rate (adaptive KL schedule; default 1e-3, or with --grow-obs the "
-                        "loaded optimizer's)")
+                   help="learning rate: the adaptive schedule's start, or the --schedule fixed rate; default 1e-3, "
+                        "or with --grow-obs the loaded optimizer's; on --resume it replaces the loaded rate")
     p.add_argument(
         "--schedule",
         choices=["adaptive", "fixed"],
@@ -395,9 +402,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         runner.load(str(init_path), load_cfg={"actor": True, "critic": True, "optimizer": grown_optimizer},
                     map_location="cpu")
         if grown_optimizer and args.lr_given:
-            runner.alg.learning_rate = args.lr
-            for group in runner.alg.optimizer.param_groups:
-                group["lr"] = args.lr
+            _set_learning_rate(runner, args.lr)
         if args.grow_obs:
             _fit_new_normalizer_entries(runner, env, int(init_dict["infos"][INFOS_KEY]["obs_dim"]), steps=100)
     if args.resume:
@@ -407,9 +412,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if args.lr_given:
             # The loaded optimizer carries its last rate; the adaptive rule would overwrite it at the
             # first mini-batch, a fixed schedule never would.
-            runner.alg.learning_rate = args.lr
-            for group in runner.alg.optimizer.param_groups:
-                group["lr"] = args.lr
+            _set_learning_rate(runner, args.lr)
     if args.reset_std is not None:
         _set_action_std(runner, args.reset_std)
     start_it = runner.current_learning_iteration
