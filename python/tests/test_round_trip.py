@@ -296,3 +296,18 @@ def test_init_from_grows_the_observation(tmp_path):
             assert torch.count_nonzero(init["state"][k][m][:, 30:]) == 0
         assert init["state"][k]["step"] == parent["state"][k]["step"]
     assert init["param_groups"][0]["lr"] == parent["param_groups"][0]["lr"]
+
+
+def test_epochs_set_the_number_of_updates_per_iteration(run, tmp_path):
+    """--epochs E --mini-batches B: each iteration takes E x B optimizer steps (Adam's step count)."""
+    ckpt = run["out"] / "model_1.pt"
+    before = torch.load(ckpt, weights_only=False)["optimizer_state_dict"]["state"][0]["step"]
+    out = tmp_path / "epochs"
+    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
+                      "--steps-per-env", "16", "--threads", "1", "--no-export", "--epochs", "3",
+                      "--mini-batches", "2"])
+    saved = torch.load(out / "model_2.pt", weights_only=False)
+    assert float(saved["optimizer_state_dict"]["state"][0]["step"]) - float(before) == 3 * 2
+    assert saved["infos"]["slung"]["train_cfg"]["algorithm"]["num_learning_epochs"] == 3
+    with pytest.raises(SystemExit, match="--epochs must be at least 1"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "x"), "--epochs", "0"])

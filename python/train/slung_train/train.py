@@ -47,7 +47,7 @@ def make_train_cfg(args: argparse.Namespace) -> dict[str, Any]:
         "run_name": Path(args.out).name,
         "algorithm": {
             "class_name": "PPO",
-            "num_learning_epochs": 10,
+            "num_learning_epochs": args.epochs,
             "num_mini_batches": args.mini_batches,
             "clip_param": 0.2,
             "gamma": args.gamma,
@@ -249,6 +249,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--no-export", action="store_true", help="do not export an ONNX policy at the end")
     p.add_argument("--steps-per-env", type=int, default=64, help="rollout length per iteration")
     p.add_argument("--mini-batches", type=int, default=4)
+    p.add_argument(
+        "--epochs",
+        type=int,
+        default=10,
+        help="PPO epochs over each rollout (the seed's 10). The update's cost grows with envs x steps x "
+        "epochs, while collection is cheap: fewer epochs over more envs learn from more samples per second",
+    )
     p.add_argument("--gamma", type=float, default=0.99, help="discount factor per control step (the seed's 0.99)")
     p.add_argument("--lr", type=float, default=None,
                    help="learning rate: the adaptive schedule's start, or the --schedule fixed rate; default 1e-3, "
@@ -302,6 +309,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise SystemExit("--resume and --init-from exclude each other")
     if args.grow_obs and not args.init_from:
         raise SystemExit("--grow-obs needs --init-from")
+    for name in ("epochs", "mini_batches", "steps_per_env", "envs"):
+        if getattr(args, name) < 1:
+            raise SystemExit(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}")
     if not 0.0 < args.gamma <= 1.0:
         raise SystemExit(f"--gamma must be in (0, 1], got {args.gamma}")
     if not args.desired_kl > 0:
