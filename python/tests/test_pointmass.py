@@ -113,3 +113,33 @@ def test_lap_progress_under_the_seed_credit_depends_on_the_line():
     p = pointmass.compare_progress(prob, {"laps": {"flying": flying}}, policy)
     assert p["policy_m"] == pytest.approx(p["continuous_m"]) and p["pointmass_m"] < p["policy_m"]
     assert pointmass.compare_progress(prob, {"laps": {"flying": flying}}, {"passages": {"0": {}}}) is None
+
+
+def test_a_turn_rate_bound_costs_nothing_on_a_climb(tmp_path):
+    """Thrust straight up from the start needs no turn: the bounded solve keeps the closed form."""
+    prob = pointmass.problem_from_task(str(_vertical_task(tmp_path)))
+    r = pointmass.solve(prob, "first", nodes=10, iterations=300, max_turn_rate=2.0)
+    expected = math.sqrt(2 * 10.0 / (prob.a_max - prob.gravity))
+    assert r["max_violation"] < 1e-4 and r["max_turn_rate"] == 2.0
+    assert expected * (1 - 1e-3) <= r["time_s"] <= expected * 1.01
+    assert r["turn_rate_reached"] <= 2.0 + 1e-9
+
+
+def test_a_turn_rate_bound_slows_a_sideways_dash(tmp_path):
+    """A gate 8 m to the side at the start's height: the free point mass tilts its thrust at once,
+    the bounded one must turn it from vertical first, and a slower turn costs more."""
+    track = tmp_path / "side.toml"
+    track.write_text(VERTICAL_TRACK.split("[[gates]]")[0] + "[[gates]]\nposition = [8.0, 0.0, 1.0]\nyaw_deg = 0.0\n")
+    text = (REPO / "crates" / "tasks" / "configs" / "race1.toml").read_text()
+    task = tmp_path / "race1_side.toml"
+    task.write_text(text.replace('track = "split_s"', f'track = "{track}"'))
+    prob = pointmass.problem_from_task(str(task))
+    free = pointmass.solve(prob, "first", nodes=10, iterations=300)
+    times = []
+    for w in (8.0, 2.0):
+        r = pointmass.solve(prob, "first", nodes=10, iterations=300, max_turn_rate=w)
+        assert r["max_violation"] < 1e-4 and r["turn_rate_reached"] <= w + 1e-9
+        times.append(r["time_s"])
+    assert free["time_s"] < times[0] < times[1]
+    with pytest.raises(SystemExit, match="--max-turn-rate must be finite and > 0"):
+        pointmass.main(["race1", "--max-turn-rate", "0"])
