@@ -31,8 +31,9 @@ for what in "$@"; do
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last four with the progress
       # reward measured to the gate openings (the last two with a lighter crash penalty); then
-      # a warm start observing the next two gates (grown observation, optimizer kept); then two
-      # fine-tunes with the gate passage credited as a potential; pick by evaluation.
+      # a warm start observing the next two gates (grown observation, optimizer kept); then three
+      # fine-tunes with the gate passage credited as a potential, and two with less action noise
+      # (std 0.08, then 0.04, fixed learning rates); pick by evaluation.
       b=(--max-std 1.0 --entropy-coef 0.005)
       train --task crates/tasks/configs/race3_circle.toml --iterations 300 "${common[@]}" --out runs/race3b-circle --save-interval 50 --no-export "${b[@]}"
       train --task crates/tasks/configs/race3_figure8.toml --init-from runs/race3b-circle/model_299.pt --iterations 300 "${common[@]}" --out runs/race3b-figure8 --save-interval 50 --no-export "${b[@]}"
@@ -45,8 +46,11 @@ for what in "$@"; do
       train --resume runs/race3o-bold/model_18200.pt --task configs/race3_opening_bold.toml --iterations 1500 --threads 1 --out runs/race3o-bold2 --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
       train --init-from runs/race3o-bold2/model_19700.pt --grow-obs --task configs/race3_opening_bold2g.toml --iterations 11101 "${common[@]}" --out runs/race3g2-a --save-interval 100 --no-export --max-std 0.3 --entropy-coef 0.0
       train --resume runs/race3g2-a/model_11100.pt --task configs/race3_cont2.toml --iterations 4000 --threads 1 --out runs/race3c-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
-      train --resume runs/race3c-a/model_15100.pt --task configs/race3_cont2.toml --iterations 6200 --threads 1 --out runs/race3c-b --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
-      python_m slung_train.export runs/race3c-b/model_21300.pt --out policies/race3.onnx ;;
+      train --resume runs/race3c-a/model_15100.pt --task configs/race3_cont2.toml --iterations 6700 --threads 1 --out runs/race3c-b --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
+      train --resume runs/race3c-b/model_21800.pt --task configs/race3_cont2.toml --iterations 2300 --threads 1 --out runs/race3c-e --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
+      train --resume runs/race3c-e/model_24100.pt --task configs/race3_cont2.toml --iterations 2600 --threads 1 --out runs/race3n-a --save-interval 100 --no-export --reset-std 0.08 --max-std 0.1 --entropy-coef 0.0 --schedule fixed --lr 5e-6
+      train --resume runs/race3n-a/model_26700.pt --task configs/race3_cont2.toml --iterations 5200 --threads 1 --out runs/race3n-b --save-interval 100 --no-export --reset-std 0.04 --max-std 0.05 --entropy-coef 0.0 --schedule fixed --lr 2.5e-6
+      python_m slung_train.export runs/race3n-b/model_31900.pt --out policies/race3.onnx ;;
     *) echo "unknown policy $what (hover1, hover3, race1, race3)" >&2; exit 2 ;;
   esac
 done
