@@ -20,10 +20,11 @@ Method: each segment between gates has its own duration and `--nodes` piecewise-
 accelerations (thrust acceleration bounded by construction: `a_max tanh|u| u/|u|`), integrated
 exactly. With a turn-rate bound the controls are instead a thrust magnitude `a_max σ(s)` and a
 rotation of the direction per node by at most `W h` (`h` the node's length), composed from the
-start direction, so the bound holds by construction. The gate conditions are penalties whose weight grows in stages to 1e7 while L-BFGS
-minimises the lap time; the result reports the largest remaining violation [m]. A solution is a
-feasible trajectory up to that violation, so its time is an upper bound on the optimum of the
-discretised problem (a local optimum: the problem is not convex in the durations).
+start direction, so the bound holds by construction. The gate conditions are penalties whose
+weight grows in stages to 1e7 while L-BFGS minimises the lap time; the result reports the
+largest remaining violation [m]. A solution is a feasible trajectory up to that violation, so its
+time is an upper bound on the optimum of the discretised problem (a local optimum: the problem is
+not convex in the durations).
 
     python -m slung_train.pointmass race1 --json out.json
     python -m slung_train.pointmass configs/race3_opening.toml --through centre
@@ -161,11 +162,12 @@ def solve(prob: Problem, lap: str, through_centre: bool = False, nodes: int = 20
     return result
 
 
-def _track_directions(a_free, z0, h, max_turn_rate):
+def _track_directions(a_free, a_max, z0, h, max_turn_rate):
     """Rotation controls (K, N, 3) and thrust logits (K, N) that follow the free solution's thrust
-    accelerations `a_free` (K, N, 3) from direction `z0`, turning at most `0.95 W h` per node."""
+    accelerations `a_free` (K, N, 3) [m/s², at most `a_max`] from direction `z0`, turning at most
+    `0.95 W h` per node."""
     k_seg, n, _ = a_free.shape
-    mag = (a_free.norm(dim=-1) / a_free.norm(dim=-1).max().clamp_min(1e-12)).clamp(1e-3, 1 - 1e-3)
+    mag = (a_free.norm(dim=-1) / a_max).clamp(1e-3, 1 - 1e-3)
     r = torch.zeros_like(a_free)
     z = z0.clone()
     for k in range(k_seg):
@@ -231,7 +233,7 @@ def _solve(prob: Problem, lap: str, through_centre: bool, nodes: int, iterations
                 v_start.copy_(warm["v_start"])
                 z_start.copy_(a_free[-1, -1] / a_free[-1, -1].norm())
             z0 = up if lap == "first" else z_start / z_start.norm()
-            r, logits = _track_directions(a_free, z0, torch.exp(log_t) / nodes, max_turn_rate)
+            r, logits = _track_directions(a_free, prob.a_max, z0, torch.exp(log_t) / nodes, max_turn_rate)
             u.copy_(r)
             s_thrust.copy_(logits)
 
