@@ -143,3 +143,53 @@ def test_a_turn_rate_bound_slows_a_sideways_dash(tmp_path):
     assert free["time_s"] < times[0] < times[1]
     with pytest.raises(SystemExit, match="--max-turn-rate must be finite and > 0"):
         pointmass.main(["race1", "--max-turn-rate", "0"])
+
+
+def test_the_trajectory_samples_become_demo_starts(tmp_path):
+    """The climb's trajectory: `nodes` samples from rest at the start, thrust straight up, ending
+    where the closed form puts it; `--thrust-scale` scales the closed form's thrust; the samples
+    load as demo starts of a VecEnv, and bad files or arguments are refused by name."""
+    task = str(_vertical_task(tmp_path))
+    out = tmp_path / "pm.json"
+    pointmass.main([task, "--lap", "first", "--nodes", "8", "--iterations", "300", "--thrust-scale", "0.9",
+                    "--margin", "0.2", "--json", str(out)])
+    r = json.loads(out.read_text())
+    assert r["thrust_scale"] == 0.9 and r["margin_m"] == 0.2
+    lap = r["laps"]["first"]
+    prob = pointmass.problem_from_task(task)
+    a = 0.9 * prob.a_max - prob.gravity
+    assert lap["time_s"] == pytest.approx(math.sqrt(2 * 10.0 / a), rel=0.01)
+    samples = lap["trajectory"]
+    assert len(samples) == 8 and samples[0]["position_m"] == pytest.approx([0.0, 0.0, 1.0])
+    assert samples[0]["velocity_mps"] == pytest.approx([0.0, 0.0, 0.0]) and samples[0]["time_s"] == 0.0
+    for q in samples:
+        assert q["next_gate"] == 0
+        assert q["thrust_acc_mps2"][2] == pytest.approx(0.9 * prob.a_max, rel=0.01)
+        # Constant acceleration from rest: z = 1 + a t²/2, v = a t.
+        assert q["position_m"][2] == pytest.approx(1.0 + 0.5 * a * q["time_s"] ** 2, rel=0.02, abs=1e-6)
+        assert q["velocity_mps"][2] == pytest.approx(a * q["time_s"], rel=0.02, abs=1e-6)
+    demo = pointmass.load_demo_starts(str(out), ("first",))
+    assert demo["positions"].shape == (8, 3) and demo["next_gates"].tolist() == [0] * 8
+    env = slung.VecEnv(task, num_envs=4)
+    env.set_demo_starts(**demo, fraction=1.0)
+    with pytest.raises(ValueError, match="no `flying` lap"):
+        pointmass.load_demo_starts(str(out), ("flying",))
+    with pytest.raises(ValueError, match="next gate 3"):
+        env.set_demo_starts(**{**demo, "next_gates": demo["next_gates"] + 3}, fraction=1.0)
+    with pytest.raises(ValueError, match="demo_fraction"):
+        env.set_demo_starts(**demo, fraction=2.0)
+    with pytest.raises(ValueError, match=r"shape \(K, 3\)"):
+        env.set_demo_starts(**{**demo, "velocities": demo["velocities"][:, :2]}, fraction=1.0)
+    with pytest.raises(ValueError, match="finite"):
+        bad = demo["positions"].copy()
+        bad[2, 1] = float("nan")
+        env.set_demo_starts(**{**demo, "positions": bad}, fraction=1.0)
+    old = tmp_path / "old.json"
+    del r["laps"]["first"]["trajectory"]
+    old.write_text(json.dumps(r))
+    with pytest.raises(ValueError, match="no `trajectory`"):
+        pointmass.load_demo_starts(str(old), ("first",))
+    with pytest.raises(SystemExit, match="--thrust-scale"):
+        pointmass.main([task, "--thrust-scale", "1.5"])
+    with pytest.raises(SystemExit, match="closes the smallest opening"):
+        pointmass.main([task, "--margin", "0.75"])

@@ -311,3 +311,25 @@ def test_epochs_set_the_number_of_updates_per_iteration(run, tmp_path):
     assert saved["infos"]["slung"]["train_cfg"]["algorithm"]["num_learning_epochs"] == 3
     with pytest.raises(SystemExit, match="--epochs must be at least 1"):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "x"), "--epochs", "0"])
+
+
+def test_demo_starts_from_a_point_mass_file(tmp_path, capsys):
+    """--demo loads a point-mass trajectory as training starts (race tasks only), records it in
+    the checkpoint's command, and refuses a bad fraction, a hover task and a file without one."""
+    samples = [{"time_s": 0.1 * k, "position_m": [-3.0 + k, 4.0, 1.5], "velocity_mps": [5.0, 0.0, 0.0],
+                "thrust_acc_mps2": [3.0, 0.0, 12.0], "next_gate": 0} for k in range(4)]
+    demo = tmp_path / "pm.json"
+    demo.write_text(json.dumps({"laps": {"first": {"trajectory": samples}, "flying": {"trajectory": samples[:2]}}}))
+    out = tmp_path / "demo"
+    slung_train.main(["--task", "race1", "--iterations", "1", "--envs", "8", "--steps-per-env", "16", "--threads", "1",
+                      "--out", str(out), "--no-export", "--demo", str(demo), "--demo-fraction", "0.5"])
+    assert f"demo starts: 6 samples of {demo} (first, flying), 0.5 of the training resets" in capsys.readouterr().out
+    infos = torch.load(out / "model_0.pt", map_location="cpu", weights_only=False)["infos"]["slung"]
+    assert "--demo" in infos["train_command"]
+    common = ["--iterations", "1", "--envs", "2", "--threads", "1", "--no-export", "--demo", str(demo)]
+    with pytest.raises(SystemExit, match="--demo-fraction must be in"):
+        slung_train.main(["--task", "race1", "--out", str(tmp_path / "a"), *common, "--demo-fraction", "1.5"])
+    with pytest.raises(SystemExit, match="not a race task"):
+        slung_train.main(["--task", "hover1", "--out", str(tmp_path / "b"), *common])
+    with pytest.raises(SystemExit, match="cannot read it"):
+        slung_train.main(["--task", "race1", "--out", str(tmp_path / "c"), *common[:-1], str(tmp_path / "none.json")])

@@ -97,6 +97,38 @@ fn shape_str(shape: &[usize]) -> String {
 }
 
 /// Makes a freshly created view read-only (Python code must not write into Rust's buffers).
+/// Rows of a float array of shape (K, 3), as f64.
+fn float_rows3(name: &str, array: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
+    let Ok(untyped) = array.cast::<PyUntypedArray>() else {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must be a float numpy.ndarray of shape (K, 3), got {}",
+            type_name(array)
+        )));
+    };
+    let kind = untyped.dtype().kind();
+    if kind != b'f' && kind != b'i' && kind != b'u' {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must have a numeric dtype, got {}",
+            untyped.dtype()
+        )));
+    }
+    let shape = untyped.shape();
+    if shape.len() != 2 || shape[1] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (K, 3), got {}",
+            shape_str(shape)
+        )));
+    }
+    let as_f64 = array.call_method1("astype", ("float64",))?;
+    let as_f64 = as_f64.cast::<PyArray2<f64>>()?.try_readonly()?;
+    Ok(as_f64
+        .as_array()
+        .rows()
+        .into_iter()
+        .map(|r| [r[0], r[1], r[2]])
+        .collect())
+}
+
 fn make_readonly(array: &Bound<'_, PyAny>) -> PyResult<()> {
     let kwargs = PyDict::new(array.py());
     kwargs.set_item("write", false)?;
@@ -545,6 +577,83 @@ impl PyVecEnv {
             Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => Err(PyValueError::new_err(e.to_string())),
             Err(msg) => Err(self.poison("set_episode_lengths()", msg)),
+        }
+    }
+
+    /// Sets the demonstration starts of training resets (race tasks; a reverse curriculum from
+    /// a reference line): from the next step on, an auto-reset starts on a uniformly drawn
+    /// demo with probability `fraction`. `positions` [m, world], `velocities` [m/s, world] and
+    /// `thrust_dirs` [world, any non-zero length] are float arrays of shape (K, 3);
+    /// `next_gates` an integer array of shape (K,) of 0-based gate indices. K = 0 with
+    /// fraction 0 clears them. Each start's configuration: `slung_tasks::race::demo_start`.
+    #[pyo3(signature = (positions, velocities, thrust_dirs, next_gates, fraction))]
+    fn set_demo_starts(
+        &mut self,
+        positions: &Bound<'_, PyAny>,
+        velocities: &Bound<'_, PyAny>,
+        thrust_dirs: &Bound<'_, PyAny>,
+        next_gates: &Bound<'_, PyAny>,
+        fraction: f64,
+    ) -> PyResult<()> {
+        self.check_usable()?;
+        let p = float_rows3("positions", positions)?;
+        let k = p.len();
+        let v = float_rows3("velocities", velocities)?;
+        let d = float_rows3("thrust_dirs", thrust_dirs)?;
+        for (name, len) in [("velocities", v.len()), ("thrust_dirs", d.len())] {
+            if len != k {
+                return Err(PyValueError::new_err(format!(
+                    "{name} has {len} rows, positions has {k}"
+                )));
+            }
+        }
+        let Ok(untyped) = next_gates.cast::<PyUntypedArray>() else {
+            return Err(PyTypeError::new_err(format!(
+                "next_gates must be a 1-D integer numpy.ndarray of length {k}, got {}",
+                type_name(next_gates)
+            )));
+        };
+        let kind = untyped.dtype().kind();
+        if kind != b'i' && kind != b'u' {
+            return Err(PyTypeError::new_err(format!(
+                "next_gates must have an integer dtype, got {}",
+                untyped.dtype()
+            )));
+        }
+        if untyped.shape() != [k] {
+            return Err(PyValueError::new_err(format!(
+                "next_gates must have shape ({k},), got {}",
+                shape_str(untyped.shape())
+            )));
+        }
+        let gates = next_gates.call_method1("astype", ("int64",))?;
+        let gates = gates.cast::<PyArray1<i64>>()?.try_readonly()?;
+        let Some(n_gates) = self.env.task().track().map(|t| t.len()) else {
+            return Err(PyValueError::new_err(format!(
+                "demo starts: task `{}` is not a race task",
+                self.env.task().name()
+            )));
+        };
+        let mut starts = Vec::with_capacity(k);
+        for (i, &g) in gates.as_array().iter().enumerate() {
+            let g = u32::try_from(g).map_err(|_| {
+                PyValueError::new_err(format!("next_gates[{i}] is out of range: {g}"))
+            })?;
+            let start = slung_tasks::race::DemoStart::new(
+                p[i],
+                v[i],
+                d[i],
+                g,
+                n_gates,
+                &format!("demo start {i}"),
+            )
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            starts.push(start);
+        }
+        match guarded(|| self.env.set_demo_starts(starts, fraction)) {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => Err(PyValueError::new_err(e.to_string())),
+            Err(msg) => Err(self.poison("set_demo_starts()", msg)),
         }
     }
 

@@ -142,6 +142,97 @@ pub fn nominal_start(cfg: &RaceStartConfig, track: &Track, model: &Model, out: &
     }
 }
 
+/// A demonstration start (reverse curriculum from a reference line, e.g. the point-mass
+/// minimum-time lap of `python -m slung_train.pointmass --trajectory`): the payload's position
+/// and velocity on the line and the direction its thrust points there. Training resets built
+/// from it put the system on the line mid-lap, so the policy sees states that its own rollouts
+/// may never reach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DemoStart {
+    /// Payload position [m, world].
+    pub position: DVec3,
+    /// Payload velocity [m/s, world].
+    pub velocity: DVec3,
+    /// Direction of the net thrust [world, unit].
+    pub thrust_dir: DVec3,
+    /// The gate to pass next (0-based, in passing order).
+    pub next_gate: u32,
+}
+
+impl DemoStart {
+    /// Validates a demonstration start for a track of `gates` gates: finite values, a thrust
+    /// direction of non-zero length (normalized here), `next_gate < gates`. `field` names the
+    /// start in errors (e.g. `demo[12]`).
+    pub fn new(
+        position: [f64; 3],
+        velocity: [f64; 3],
+        thrust_dir: [f64; 3],
+        next_gate: u32,
+        gates: usize,
+        field: &str,
+    ) -> Result<Self, crate::TaskError> {
+        let all = position.iter().chain(&velocity).chain(&thrust_dir);
+        if all.clone().any(|v| !v.is_finite()) {
+            return Err(crate::TaskError::invalid(
+                field,
+                "position, velocity and thrust direction must be finite",
+            ));
+        }
+        let dir = DVec3::from_array(thrust_dir);
+        if dir.length() < 1e-9 {
+            return Err(crate::TaskError::invalid(
+                field,
+                "thrust direction must have non-zero length",
+            ));
+        }
+        if next_gate as usize >= gates {
+            return Err(crate::TaskError::invalid(
+                field,
+                format!("next gate {next_gate} is not a gate of a {gates}-gate track (0-based)"),
+            ));
+        }
+        Ok(Self {
+            position: DVec3::from_array(position),
+            velocity: DVec3::from_array(velocity),
+            thrust_dir: dir.normalize(),
+            next_gate,
+        })
+    }
+}
+
+/// A start on a demonstration line: the nominal start's configuration (links in the hover
+/// cone, quads in their hover attitudes, start yaw) moved to the demo's payload position,
+/// tilted by the shortest rotation from +z to its thrust direction, and translating rigidly
+/// with the demo's payload velocity (links and quads not rotating). The payload attitude stays
+/// the nominal one.
+pub fn demo_start(
+    cfg: &RaceStartConfig,
+    track: &Track,
+    model: &Model,
+    demo: &DemoStart,
+    out: &mut [f64],
+) {
+    nominal_start(cfg, track, model, out);
+    let offset = demo.position - DVec3::from_array(track.spec.start.position);
+    let tilt = DQuat::from_rotation_arc(DVec3::Z, demo.thrust_dir);
+    for k in 0..3 {
+        out[k] += offset[k];
+        out[3 + k] = demo.velocity[k];
+    }
+    let layout = model.layout();
+    for i in 0..model.n() {
+        let lo = layout.link(i);
+        let q = (tilt * DVec3::new(out[lo], out[lo + 1], out[lo + 2])).normalize();
+        out[lo..lo + 3].copy_from_slice(&q.to_array());
+        out[lo + 3..lo + 6].copy_from_slice(&[0.0; 3]);
+        let qo = layout.quad(i);
+        let att =
+            (tilt * DQuat::from_xyzw(out[qo + 1], out[qo + 2], out[qo + 3], out[qo])).normalize();
+        out[qo..qo + 4].copy_from_slice(&[att.w, att.x, att.y, att.z]);
+        out[qo + 4..qo + 7].copy_from_slice(&[0.0; 3]);
+    }
+}
+
 /// What happened to the payload's path segment with respect to the gates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum GateEvent {

@@ -134,6 +134,10 @@ pub struct ResetContext<'a> {
     /// Saved states of the segment to restart in (distributed initialization): flat states,
     /// each `state_dim` long, and the segment (next gate) they belong to.
     pub saved: Option<(&'a [f64], u32)>,
+    /// Demonstration starts and the fraction of training resets drawn from them (race; see
+    /// [`crate::race::DemoStart`]). A reset draws a demo start first with this probability;
+    /// otherwise (and always at fraction 0, drawing exactly what it draws without demos) it proceeds as without demos (distributed init or the nominal start).
+    pub demo: Option<(&'a [race::DemoStart], f64)>,
 }
 
 /// Result of one control step of one env.
@@ -384,6 +388,17 @@ impl Task {
                         velocity_mps: level * c.velocity_mps,
                         angle_deg: level * c.angle_deg,
                     });
+                }
+                if let Some((demos, fraction)) = ctx.demo.filter(|(d, f)| !d.is_empty() && *f > 0.0)
+                {
+                    if mode == ResetMode::Train && rng.unit() < fraction {
+                        let demo = &demos[rng.below(demos.len())];
+                        race::demo_start(&rc.start, track, &self.model, demo, state);
+                        ep.next_gate = demo.next_gate % track.len() as u32;
+                        ep.from_start = false;
+                        race::disturb(&self.model, d, rng, state);
+                        return;
+                    }
                 }
                 let sd = self.state_dim();
                 let use_saved = mode == ResetMode::Train

@@ -32,6 +32,7 @@
 use std::sync::Arc;
 
 use rayon::prelude::*;
+use slung_tasks::race::DemoStart;
 use slung_tasks::terms::CrashKind;
 use slung_tasks::{EpisodeState, ResetContext, ResetMode, Rng, Task, TaskScratch, Termination};
 use thiserror::Error;
@@ -200,6 +201,7 @@ pub struct VecEnv {
     scratch: Vec<TaskScratch>,
     log: LogAcc,
     segments: Option<SegmentPool>,
+    demo: Option<(Arc<[DemoStart]>, f64)>,
     steps_taken: u64,
 }
 
@@ -270,6 +272,7 @@ impl VecEnv {
             scratch,
             log: LogAcc::default(),
             segments: SegmentPool::new(&task),
+            demo: None,
             steps_taken: 0,
             task: Arc::new(task),
         };
@@ -363,9 +366,11 @@ impl VecEnv {
         let pool = Arc::clone(&self.pool);
         let level = self.curriculum_level();
         let saved_pool = self.segments.take();
+        let demo = self.demo.clone();
         let ctx = ResetContext {
             curriculum_level: level,
             saved: saved_pool.as_ref().and_then(SegmentPool::saved),
+            demo: demo.as_ref().map(|(d, f)| (&d[..], *f)),
         };
         let chunks = self.chunks();
         pool.install(|| {
@@ -465,6 +470,62 @@ impl VecEnv {
             }
             _ => 0.0,
         }
+    }
+
+    /// Sets the demonstration starts: from now on a training-mode auto-reset starts on a
+    /// uniformly drawn one of `starts` with probability `fraction` (see
+    /// [`slung_tasks::race::DemoStart`] and [`slung_tasks::race::demo_start`]); the other
+    /// resets are unchanged. Race tasks only; `fraction` in [0, 1], `starts` non-empty when
+    /// `fraction > 0`, each start's gate a gate of the track. An empty list clears them. Eval
+    /// mode ignores them.
+    pub fn set_demo_starts(
+        &mut self,
+        starts: Vec<DemoStart>,
+        fraction: f64,
+    ) -> Result<(), EnvError> {
+        let Some(track) = self.task.track() else {
+            return Err(EnvError::Config {
+                field: "demo_starts",
+                reason: format!("task `{}` is not a race task", self.task.name()),
+            });
+        };
+        if !(0.0..=1.0).contains(&fraction) {
+            return Err(EnvError::Config {
+                field: "demo_fraction",
+                reason: format!("must be in [0, 1], got {fraction}"),
+            });
+        }
+        if let Some((k, d)) = starts
+            .iter()
+            .enumerate()
+            .find(|(_, d)| d.next_gate as usize >= track.len())
+        {
+            return Err(EnvError::Config {
+                field: "demo_starts",
+                reason: format!(
+                    "start {k}: next gate {} is not a gate of the {}-gate track",
+                    d.next_gate,
+                    track.len()
+                ),
+            });
+        }
+        if starts.is_empty() {
+            if fraction > 0.0 {
+                return Err(EnvError::Config {
+                    field: "demo_starts",
+                    reason: "no starts given for a fraction > 0".into(),
+                });
+            }
+            self.demo = None;
+        } else {
+            self.demo = Some((starts.into(), fraction));
+        }
+        Ok(())
+    }
+
+    /// The demonstration starts' count and fraction, if set.
+    pub fn demo_starts(&self) -> Option<(usize, f64)> {
+        self.demo.as_ref().map(|(d, f)| (d.len(), *f))
     }
 
     /// Control steps taken by each env since construction (drives the curriculum).

@@ -206,3 +206,67 @@ fn curriculum_rises_and_distributed_init_restarts_mid_track() {
     }
     assert!(mid_track > 0, "some resets must come from saved states");
 }
+
+/// Demo starts: refused with a clear error when malformed; with fraction 1 every training
+/// auto-reset starts mid-lap at a demo's gate, and eval envs ignore them.
+#[test]
+fn demo_starts_are_validated_and_used_by_training_resets() {
+    use slung_tasks::race::DemoStart;
+    let demo = |gate| DemoStart {
+        position: glam::DVec3::new(0.0, 0.0, 3.0),
+        velocity: glam::DVec3::new(4.0, 0.0, 0.0),
+        thrust_dir: glam::DVec3::Z,
+        next_gate: gate,
+    };
+    let mut hover = env("hover1", 4, 0, 1);
+    let e = hover.set_demo_starts(vec![demo(0)], 0.5).unwrap_err();
+    assert!(e.to_string().contains("not a race task"), "{e}");
+    let mut race = env("race1", 16, 0, 1);
+    let e = race.set_demo_starts(vec![demo(0)], 1.5).unwrap_err();
+    assert!(e.to_string().contains("demo_fraction"), "{e}");
+    let e = race
+        .set_demo_starts(vec![demo(0), demo(9)], 0.5)
+        .unwrap_err();
+    assert!(e.to_string().contains("start 1: next gate 9"), "{e}");
+    let e = race.set_demo_starts(vec![], 0.5).unwrap_err();
+    assert!(e.to_string().contains("no starts"), "{e}");
+    race.set_demo_starts(vec![], 0.0).unwrap();
+    assert_eq!(race.demo_starts(), None);
+    race.set_demo_starts(vec![demo(5)], 1.0).unwrap();
+    assert_eq!(race.demo_starts(), Some((1, 1.0)));
+    // Zero thrust: every env falls and crashes; each restart is on the demo.
+    let act = vec![-1.0f32; 16 * 4];
+    let mut restarts = 0;
+    for _ in 0..200 {
+        race.step(&act).unwrap();
+        for i in 0..16 {
+            if race.finished(i).is_some() {
+                restarts += 1;
+                let ep = race.episode(i);
+                assert!(!ep.from_start && ep.next_gate == 5);
+            }
+        }
+    }
+    assert!(restarts >= 16, "{restarts} restarts");
+    let mut eval = VecEnv::new(
+        Task::builtin("race1").unwrap(),
+        VecEnvConfig {
+            num_envs: 4,
+            mode: ResetMode::Eval,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    eval.set_demo_starts(vec![demo(5)], 1.0).unwrap();
+    let mut eval_restarts = 0;
+    for _ in 0..200 {
+        eval.step(&act[..16]).unwrap();
+        for i in 0..4 {
+            if eval.finished(i).is_some() && eval.is_active(i) {
+                eval_restarts += 1;
+                assert!(eval.episode(i).from_start && eval.episode(i).next_gate == 0);
+            }
+        }
+    }
+    assert!(eval_restarts >= 4, "{eval_restarts} eval restarts");
+}

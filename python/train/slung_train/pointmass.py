@@ -34,6 +34,7 @@ not convex in the durations).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -131,6 +132,78 @@ def _rollout(p0, v0, dts, acc, g):
         ends_p.append(p)
         ends_v.append(v)
     return torch.stack(ends_p), torch.stack(ends_v)
+
+
+def _node_starts(p0, v0, dts, acc, g):
+    """Positions and velocities [m, m/s, world] (K, N, 3) at the start of every node (as
+    `_rollout`, node by node)."""
+    grav = torch.tensor([0.0, 0.0, g], dtype=acc.dtype)
+    p, v = p0, v0
+    ps, vs = [], []
+    for k in range(acc.shape[0]):
+        dt = dts[k]
+        row_p, row_v = [], []
+        for j in range(acc.shape[1]):
+            row_p.append(p)
+            row_v.append(v)
+            a = acc[k, j] - grav
+            p, v = p + v * dt + 0.5 * dt * dt * a, v + dt * a
+        ps.append(torch.stack(row_p))
+        vs.append(torch.stack(row_v))
+    return torch.stack(ps), torch.stack(vs)
+
+
+def trajectory(order: list[int], t, p0, v0, acc, g: float) -> list[dict]:
+    """The lap as node samples: time [s], payload position [m] and velocity [m/s], thrust
+    acceleration [m/s², world] and the gate to pass next (0-based). `t` (K,) segment durations,
+    `acc` (K, N, 3) thrust accelerations."""
+    nodes = acc.shape[1]
+    ps, vs = _node_starts(p0, v0, t / nodes, acc, g)
+    out, t0 = [], 0.0
+    for k, gate in enumerate(order):
+        h = float(t[k]) / nodes
+        for j in range(nodes):
+            out.append({"time_s": t0 + j * h, "position_m": ps[k, j].tolist(), "velocity_mps": vs[k, j].tolist(),
+                        "thrust_acc_mps2": acc[k, j].tolist(), "next_gate": gate})
+        t0 += float(t[k])
+    return out
+
+
+def load_demo_starts(path: str, laps: tuple[str, ...] = ("first", "flying")) -> dict:
+    """Demonstration starts from a `--json` result: the `trajectory` samples of `laps`, as arrays
+    for `slung.VecEnv.set_demo_starts` (`positions`, `velocities`, `thrust_dirs` (K, 3) float64,
+    `next_gates` (K,) int64). Raises ValueError naming what is missing or malformed."""
+    import numpy as np
+
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{path}: cannot read it ({e})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("laps"), dict):
+        raise ValueError(f"{path}: not a point-mass result (no `laps`)")
+    rows = []
+    for lap in laps:
+        r = data["laps"].get(lap)
+        if r is None:
+            raise ValueError(f"{path}: has no `{lap}` lap (has: {', '.join(data['laps']) or 'none'})")
+        samples = r.get("trajectory")
+        if not samples:
+            raise ValueError(f"{path}: the `{lap}` lap has no `trajectory` (solved before it was recorded?)")
+        rows += samples
+    try:
+        out = {
+            "positions": np.array([q["position_m"] for q in rows], dtype=np.float64),
+            "velocities": np.array([q["velocity_mps"] for q in rows], dtype=np.float64),
+            "thrust_dirs": np.array([q["thrust_acc_mps2"] for q in rows], dtype=np.float64),
+            "next_gates": np.array([q["next_gate"] for q in rows], dtype=np.int64),
+        }
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{path}: malformed trajectory sample ({e!r})") from None
+    for k in ("positions", "velocities", "thrust_dirs"):
+        if out[k].shape != (len(rows), 3):
+            raise ValueError(f"{path}: trajectory `{k}` has shape {out[k].shape}, expected ({len(rows)}, 3)")
+    return out
 
 
 def _gate_violation(prob: Problem, order: list[int], ends_p, ends_v, through_centre: bool):
@@ -311,6 +384,8 @@ def _solve(prob: Problem, lap: str, through_centre: bool, nodes: int, iterations
             turn_rate = float((torch.acos(dots) / h).max())
             if lap == "flying":
                 violation = max(violation, float((z[-1, -1] - start_direction()).norm()))
+        acc, _ = thrust(t)
+        samples = trajectory(order, t, p0, v0, acc, prob.gravity)
         times = torch.cumsum(t, 0)
         passages = []
         for i, g in enumerate(order):
@@ -334,6 +409,7 @@ def _solve(prob: Problem, lap: str, through_centre: bool, nodes: int, iterations
         "turn_rate_reached": turn_rate,
         "max_violation": violation,
         "passages": passages,
+        "trajectory": samples,
     }, final
 
 
@@ -413,6 +489,13 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--max-turn-rate", type=float, default=None, metavar="RAD_S",
                    help="bound the turn rate of the thrust direction [rad/s] (a quad's roll/pitch rate limit: "
                         "8, or 11.3 with both axes at 8); the first lap then starts with the thrust up")
+    p.add_argument("--margin", type=float, default=0.0, metavar="M",
+                   help="shrink every opening by M [m] on each side (a line for training demonstrations "
+                        "should keep clear of the frames: the race task's training margin plus the start "
+                        "disturbance)")
+    p.add_argument("--thrust-scale", type=float, default=1.0, metavar="S",
+                   help="use S times the summed thrust limit (0 < S ≤ 1; the quads of race3 cannot all "
+                        "thrust in parallel: their best net thrust is about 0.95 of the sum)")
     p.add_argument("--compare", default=None, metavar="FLIGHT_JSON",
                    help="a `python -m slung_train.flight --json` result: print where the policy loses time, "
                         "segment by segment")
@@ -433,11 +516,20 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit(f"--iterations must be at least 1, got {args.iterations}")
     if args.max_turn_rate is not None and not (math.isfinite(args.max_turn_rate) and args.max_turn_rate > 0):
         raise SystemExit(f"--max-turn-rate must be finite and > 0, got {args.max_turn_rate}")
+    if not (math.isfinite(args.thrust_scale) and 0 < args.thrust_scale <= 1):
+        raise SystemExit(f"--thrust-scale must be in (0, 1], got {args.thrust_scale}")
+    if not (math.isfinite(args.margin) and args.margin >= 0):
+        raise SystemExit(f"--margin must be finite and ≥ 0, got {args.margin}")
     torch.set_num_threads(1)
     prob = problem_from_task(args.task)
+    if args.margin >= float(prob.half.min()):
+        raise SystemExit(f"--margin {args.margin} m closes the smallest opening (half size {float(prob.half.min())} m)")
+    prob = dataclasses.replace(prob, half=prob.half - args.margin, a_max=prob.a_max * args.thrust_scale,
+                               twr=prob.twr * args.thrust_scale)
     laps = ["first", "flying"] if args.lap == "both" else [args.lap]
     result = {"task": args.task, "thrust_to_weight": prob.twr, "through": args.through, "nodes": args.nodes,
-              "iterations": args.iterations, "max_turn_rate": args.max_turn_rate, "laps": {}}
+              "iterations": args.iterations, "max_turn_rate": args.max_turn_rate, "margin_m": args.margin,
+              "thrust_scale": args.thrust_scale, "laps": {}}
     for lap in laps:
         r = solve(prob, lap, through_centre=args.through == "centre", nodes=args.nodes, iterations=args.iterations,
                   max_turn_rate=args.max_turn_rate)

@@ -286,6 +286,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         default=None,
         help="after loading --resume/--init-from, set the action noise std to this value",
     )
+    p.add_argument(
+        "--demo",
+        default=None,
+        metavar="POINTMASS_JSON",
+        help="reverse curriculum from a reference line: a `python -m slung_train.pointmass --json` result whose "
+        "trajectory samples become training starts (race tasks; see --demo-fraction, --demo-laps)",
+    )
+    p.add_argument("--demo-fraction", type=float, default=0.25,
+                   help="fraction of training resets that start on a demo sample (with --demo)")
+    p.add_argument("--demo-laps", nargs="+", choices=["first", "flying"], default=["first", "flying"],
+                   help="which of the demo file's laps to draw starts from")
     p.add_argument("--hidden", type=int, nargs="+", default=[128, 128], help="MLP hidden sizes (actor and critic)")
     p.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
     p.add_argument("--no-random-ep-len", action="store_true", help="do not randomize initial episode lengths")
@@ -361,6 +372,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     np.random.seed(args.seed)
 
     env = SlungVecEnv(task, num_envs=args.envs, seed=args.seed, threads=args.threads, log_interval=args.steps_per_env)
+    if args.demo:
+        if not 0.0 <= args.demo_fraction <= 1.0:
+            raise SystemExit(f"--demo-fraction must be in [0, 1], got {args.demo_fraction}")
+        from slung_train.pointmass import load_demo_starts
+
+        try:
+            demo = load_demo_starts(args.demo, tuple(args.demo_laps))
+            env.raw.set_demo_starts(**demo, fraction=args.demo_fraction)
+        except ValueError as e:
+            raise SystemExit(f"--demo {args.demo}: {e}") from None
+        print(f"demo starts: {len(demo['next_gates'])} samples of {args.demo} ({', '.join(args.demo_laps)}), "
+              f"{args.demo_fraction:g} of the training resets")
     if resume_infos is not None and (resume_infos["obs_dim"], resume_infos["act_dim"]) != (env.num_obs, env.num_actions):
         raise SystemExit(
             f"task {task} has obs/act sizes ({env.num_obs}, {env.num_actions}) but the checkpoint "
