@@ -499,7 +499,6 @@ fn training_resets_draw_demo_starts_with_their_fraction() {
     let mut on_demo = 0;
     for seed in 0..200 {
         let plain = draw(ResetMode::Train, &none, seed).0;
-        let with_zero = draw(ResetMode::Train, &zero, seed).0;
         assert_eq!(
             plain,
             draw(ResetMode::Train, &zero, seed).0,
