@@ -297,6 +297,52 @@ pub struct RaceConfig {
     /// observation, default) and the gates after it, appended (see [`crate::race`]).
     #[serde(default = "d_observe_gates")]
     pub observe_gates: usize,
+    /// A reference line to stay near (off by default; see [`ReferenceConfig`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceConfig>,
+}
+
+/// A reference line for the race reward (e.g. the point-mass minimum-time line of
+/// `python -m slung_train.pointmass`, written by `python -m slung_train.reference`): every
+/// control step costs `weight` per metre that the payload is farther than `tube_m` from the
+/// nearest point of any of the polylines `lines`. The gate progress still drives the policy
+/// forward; the tube pulls it onto the line's geometry (where to pass each gate, how tight to
+/// turn) without prescribing speeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceConfig {
+    /// Reward per control step per metre outside the tube (≥ 0).
+    pub weight: f64,
+    /// Tube radius around the line [m] (≥ 0): no cost inside it.
+    pub tube_m: f64,
+    /// Polylines of points [m, world], each with at least 2 points.
+    pub lines: Vec<Vec<[f64; 3]>>,
+}
+
+impl ReferenceConfig {
+    /// Distance [m] from `p` [m, world] to the nearest point of the lines.
+    pub fn distance(&self, p: glam::DVec3) -> f64 {
+        let mut best = f64::INFINITY;
+        for line in &self.lines {
+            for w in line.windows(2) {
+                let a = glam::DVec3::from_array(w[0]);
+                let d = glam::DVec3::from_array(w[1]) - a;
+                let len2 = d.length_squared();
+                let t = if len2 > 0.0 {
+                    ((p - a).dot(d) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                best = best.min((p - a - t * d).length_squared());
+            }
+        }
+        best.sqrt()
+    }
+
+    /// Metres beyond the tube: `max(0, distance − tube_m)`.
+    pub fn excess(&self, p: glam::DVec3) -> f64 {
+        (self.distance(p) - self.tube_m).max(0.0)
+    }
 }
 
 fn d_observe_gates() -> usize {
@@ -652,6 +698,30 @@ impl TaskConfig {
                         "task.race.observe_gates",
                         format!("must be 1 to 4, got {}", r.observe_gates),
                     ));
+                }
+                if let Some(rf) = &r.reference {
+                    finite_nonneg("task.race.reference.weight", rf.weight)?;
+                    finite_nonneg("task.race.reference.tube_m", rf.tube_m)?;
+                    if rf.lines.is_empty() {
+                        return Err(TaskError::invalid(
+                            "task.race.reference.lines",
+                            "must hold at least one line",
+                        ));
+                    }
+                    for (k, line) in rf.lines.iter().enumerate() {
+                        if line.len() < 2 {
+                            return Err(TaskError::invalid(
+                                format!("task.race.reference.lines[{k}]"),
+                                format!("must have at least 2 points, has {}", line.len()),
+                            ));
+                        }
+                        if let Some(j) = line.iter().position(|q| q.iter().any(|v| !v.is_finite())) {
+                            return Err(TaskError::invalid(
+                                format!("task.race.reference.lines[{k}][{j}]"),
+                                "must be finite",
+                            ));
+                        }
+                    }
                 }
             }
         }

@@ -12,7 +12,8 @@
 //! gate passage the two halves are measured to the old and the new gate, and with
 //! `progress_at_passage = "continuous"` the change of target is credited too, so that every lap
 //! is worth the same progress whatever the line: see [`crate::config::ProgressAtPassage`]),
-//! `+ gate_bonus` per gate, `+ lap_bonus` per lap, `− body_rate_penalty · mean ‖Ω_i‖`, and on a
+//! `+ gate_bonus` per gate, `+ lap_bonus` per lap, `− body_rate_penalty · mean ‖Ω_i‖`, with a
+//! `[task.race.reference]` line `− weight · max(0, distance to the line − tube_m)`, and on a
 //! crash (ground, walls, gate frame) `−(crash_per_mps · impact speed + crash_base)`. Only the
 //! payload's contacts are penalized; quad–quad proximity and quad–gate-frame crossings are
 //! counted in [`crate::EpisodeState`] for reports.

@@ -328,8 +328,9 @@ impl Task {
     }
     /// Names of the shaped reward terms logged per episode.
     pub fn term_names(&self) -> &'static [&'static str] {
-        match self.kind {
+        match &self.kind {
             Kind::Hover(_) => &hover::TERM_NAMES,
+            Kind::Race(b) if b.0.reference.is_some() => &["progress", "reference_excess"],
             Kind::Race(_) => &["progress"],
         }
     }
@@ -606,8 +607,14 @@ impl Task {
                         .map(|i| s.quad_angular_velocity(i).length())
                         .sum::<f64>()
                         / self.model.n() as f64;
+                    let off_line = rc.reference.as_ref().map_or(0.0, |rf| {
+                        let excess = rf.excess(s.payload_position());
+                        ep.term_sums[1] += excess;
+                        rf.weight * excess
+                    });
                     self.config.reward.progress * progress + bonus
                         - self.config.reward.body_rate_penalty * rates
+                        - off_line
                 }
             },
         };
