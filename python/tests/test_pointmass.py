@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
+
 import pytest
 from conftest import REPO, SLUNG_MISSING
 
@@ -193,3 +195,36 @@ def test_the_trajectory_samples_become_demo_starts(tmp_path):
         pointmass.main([task, "--thrust-scale", "1.5"])
     with pytest.raises(SystemExit, match="closes the smallest opening"):
         pointmass.main([task, "--margin", "0.75"])
+
+
+def test_reference_writes_a_loadable_task_around_the_line(tmp_path, capsys):
+    """`python -m slung_train.reference`: the base task plus a `[task.race.reference]` table
+    holding the point-mass line; the env then logs the payload's excess distance; refuses a base
+    that already has one, and bad arguments."""
+    import tomllib
+
+    from slung_train import reference
+
+    task = _vertical_task(tmp_path)
+    pm = tmp_path / "pm.json"
+    pointmass.main([str(task), "--lap", "first", "--nodes", "8", "--iterations", "200", "--json", str(pm)])
+    out = tmp_path / "ref.toml"
+    assert reference.main([str(pm), str(task), "--weight", "0.2", "--tube", "0.3", "--laps", "first",
+                           "--out", str(out)]) == 0
+    cfg = tomllib.loads(out.read_text())
+    rf = cfg["task"]["race"]["reference"]
+    assert rf["weight"] == 0.2 and rf["tube_m"] == 0.3 and len(rf["lines"]) == 1 and len(rf["lines"][0]) == 8
+    assert rf["lines"][0][0] == pytest.approx([0.0, 0.0, 1.0])
+    assert all(abs(q[0]) < 0.05 and abs(q[1]) < 0.05 for q in rf["lines"][0]), rf["lines"][0]
+    env = slung.VecEnv(str(out), num_envs=2, threads=1)
+    for _ in range(60):  # no thrust: the payload falls below the line's start and crashes
+        env.step(-np.ones((2, env.num_actions), np.float32))
+    log = env.take_log()
+    assert log["episode/crash_ground"] >= 1 and log["reward/reference_excess"] > 0.0, log
+    with pytest.raises(SystemExit, match="already has"):
+        reference.main([str(pm), str(out), "--weight", "0.2", "--tube", "0.3", "--laps", "first", "--out",
+                        str(tmp_path / "x.toml")])
+    with pytest.raises(SystemExit, match="--tube must be"):
+        reference.main([str(pm), str(task), "--weight", "0.2", "--tube", "-1", "--out", str(tmp_path / "y.toml")])
+    with pytest.raises(SystemExit, match="no `flying` lap"):
+        reference.main([str(pm), str(task), "--weight", "0.2", "--tube", "0.3", "--out", str(tmp_path / "z.toml")])

@@ -715,7 +715,8 @@ impl TaskConfig {
                                 format!("must have at least 2 points, has {}", line.len()),
                             ));
                         }
-                        if let Some(j) = line.iter().position(|q| q.iter().any(|v| !v.is_finite())) {
+                        if let Some(j) = line.iter().position(|q| q.iter().any(|v| !v.is_finite()))
+                        {
                             return Err(TaskError::invalid(
                                 format!("task.race.reference.lines[{k}][{j}]"),
                                 "must be finite",
