@@ -144,7 +144,7 @@ pub fn nominal_start(cfg: &RaceStartConfig, track: &Track, model: &Model, out: &
 }
 
 /// A demonstration start (reverse curriculum from a reference line, e.g. the point-mass
-/// minimum-time lap of `python -m slung_train.pointmass --trajectory`): the payload's position
+/// minimum-time lap in the `trajectory` of `python -m slung_train.pointmass --json`): the payload's position
 /// and velocity on the line and the direction its thrust points there. Training resets built
 /// from it put the system on the line mid-lap, so the policy sees states that its own rollouts
 /// may never reach.
