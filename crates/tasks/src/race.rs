@@ -234,6 +234,75 @@ pub fn demo_start(
     }
 }
 
+/// A [`crate::config::ReferenceConfig`]'s lines prepared for fast distance queries: segments
+/// with their inverse squared lengths, grouped in runs of [`ReferenceIndex::CHUNK`] with a
+/// bounding sphere each, so a query skips every run that cannot hold a nearer point. Gives
+/// the same distance as [`crate::config::ReferenceConfig::distance`] (up to rounding).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceIndex {
+    /// Segment start [m, world], direction (end − start) [m], 1 / |direction|² (0 if degenerate).
+    segments: Vec<(DVec3, DVec3, f64)>,
+    /// Per run of segments: bounding-sphere centre [m, world] and radius [m].
+    chunks: Vec<(DVec3, f64)>,
+    tube_m: f64,
+}
+
+impl ReferenceIndex {
+    /// Segments per bounding sphere.
+    pub const CHUNK: usize = 16;
+
+    /// Prepares the lines of `rf`.
+    pub fn new(rf: &crate::config::ReferenceConfig) -> Self {
+        let mut segments = Vec::new();
+        for line in &rf.lines {
+            for w in line.windows(2) {
+                let a = DVec3::from_array(w[0]);
+                let d = DVec3::from_array(w[1]) - a;
+                let l2 = d.length_squared();
+                segments.push((a, d, if l2 > 0.0 { 1.0 / l2 } else { 0.0 }));
+            }
+        }
+        let chunks = segments
+            .chunks(Self::CHUNK)
+            .map(|run| {
+                let (lo, hi) = run.iter().fold(
+                    (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                    |(lo, hi), (a, d, _)| (lo.min(*a).min(*a + *d), hi.max(*a).max(*a + *d)),
+                );
+                let c = 0.5 * (lo + hi);
+                (c, 0.5 * (hi - lo).length())
+            })
+            .collect();
+        Self {
+            segments,
+            chunks,
+            tube_m: rf.tube_m,
+        }
+    }
+
+    /// Distance [m] from `p` [m, world] to the nearest point of the lines.
+    pub fn distance(&self, p: DVec3) -> f64 {
+        let mut best = f64::INFINITY;
+        for (k, (c, r)) in self.chunks.iter().enumerate() {
+            let lower = ((p - *c).length() - r).max(0.0);
+            if lower * lower >= best {
+                continue;
+            }
+            let end = (k * Self::CHUNK + Self::CHUNK).min(self.segments.len());
+            for (a, d, inv) in &self.segments[k * Self::CHUNK..end] {
+                let t = ((p - *a).dot(*d) * inv).clamp(0.0, 1.0);
+                best = best.min((p - *a - t * *d).length_squared());
+            }
+        }
+        best.sqrt()
+    }
+
+    /// Metres beyond the tube: `max(0, distance − tube_m)`.
+    pub fn excess(&self, p: DVec3) -> f64 {
+        (self.distance(p) - self.tube_m).max(0.0)
+    }
+}
+
 /// What happened to the payload's path segment with respect to the gates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum GateEvent {

@@ -164,7 +164,7 @@ pub struct TaskScratch {
 #[derive(Debug, Clone)]
 enum Kind {
     Hover(crate::config::HoverConfig),
-    Race(Box<(RaceConfig, Track)>),
+    Race(Box<(RaceConfig, Track, Option<race::ReferenceIndex>)>),
 }
 
 /// A validated task, shared read-only by all envs.
@@ -191,7 +191,11 @@ impl Task {
                 };
                 r.track = TrackChoice::Inline(Box::new(track.spec.clone()));
                 config.arena = track.spec.arena;
-                Kind::Race(Box::new((r.clone(), track)))
+                Kind::Race(Box::new((
+                    r.clone(),
+                    track,
+                    r.reference.as_ref().map(race::ReferenceIndex::new),
+                )))
             }
         };
         config.validate()?;
@@ -607,11 +611,14 @@ impl Task {
                         .map(|i| s.quad_angular_velocity(i).length())
                         .sum::<f64>()
                         / self.model.n() as f64;
-                    let off_line = rc.reference.as_ref().map_or(0.0, |rf| {
-                        let excess = rf.excess(s.payload_position());
-                        ep.term_sums[1] += excess;
-                        rf.weight * excess
-                    });
+                    let off_line = match (&rc.reference, &b.2) {
+                        (Some(rf), Some(index)) => {
+                            let excess = index.excess(s.payload_position());
+                            ep.term_sums[1] += excess;
+                            rf.weight * excess
+                        }
+                        _ => 0.0,
+                    };
                     self.config.reward.progress * progress + bonus
                         - self.config.reward.body_rate_penalty * rates
                         - off_line

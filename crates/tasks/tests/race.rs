@@ -582,3 +582,22 @@ fn reference_tube_costs_weight_per_metre_outside_it() {
     let e = bad("weight = 1.0\ntube = 0.3\nlines = [[[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]]");
     assert!(e.contains("tube"), "{e}");
 }
+
+/// The indexed distance used in the reward equals the brute-force distance over every segment,
+/// for points near and far from the race3 point-mass line.
+#[test]
+fn reference_index_matches_the_brute_force_distance() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/race3_ref.toml");
+    let task = Task::from_toml_file(path).unwrap();
+    let rf = task.race_config().unwrap().reference.as_ref().unwrap();
+    let index = slung_tasks::race::ReferenceIndex::new(rf);
+    let mut rng = Rng::new(4, 2);
+    for k in 0..2000 {
+        let spread = if k % 2 == 0 { 0.5 } else { 12.0 };
+        let q = rf.lines[k % 2][k % rf.lines[k % 2].len()];
+        let p = DVec3::from_array(q) + spread * rng.in_ball(1.0);
+        let (fast, slow) = (index.distance(p), rf.distance(p));
+        assert!((fast - slow).abs() < 1e-9, "{p}: {fast} vs {slow}");
+        assert!((index.excess(p) - (slow - rf.tube_m).max(0.0)).abs() < 1e-9);
+    }
+}
