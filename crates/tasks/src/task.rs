@@ -135,8 +135,9 @@ pub struct ResetContext<'a> {
     /// each `state_dim` long, and the segment (next gate) they belong to.
     pub saved: Option<(&'a [f64], u32)>,
     /// Demonstration starts and the fraction of training resets drawn from them (race; see
-    /// [`crate::race::DemoStart`]). A reset draws a demo start first with this probability;
-    /// otherwise (and always at fraction 0, drawing exactly what it draws without demos) it proceeds as without demos (distributed init or the nominal start).
+    /// [`crate::race::DemoStart`]). A training reset draws a demo start first with this
+    /// probability; otherwise it proceeds as without demos (distributed init or the nominal
+    /// start). At fraction 0 it draws exactly what it draws without demos.
     pub demo: Option<(&'a [race::DemoStart], f64)>,
 }
 

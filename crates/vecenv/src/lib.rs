@@ -495,20 +495,26 @@ impl VecEnv {
                 reason: format!("must be in [0, 1], got {fraction}"),
             });
         }
-        if let Some((k, d)) = starts
+        // Validated (finite, a non-zero thrust direction, normalized; a gate of the track)
+        // whether or not the caller built them with `DemoStart::new`.
+        let starts = starts
             .iter()
             .enumerate()
-            .find(|(_, d)| d.next_gate as usize >= track.len())
-        {
-            return Err(EnvError::Config {
-                field: "demo_starts",
-                reason: format!(
-                    "start {k}: next gate {} is not a gate of the {}-gate track",
+            .map(|(k, d)| {
+                DemoStart::new(
+                    d.position.to_array(),
+                    d.velocity.to_array(),
+                    d.thrust_dir.to_array(),
                     d.next_gate,
-                    track.len()
-                ),
-            });
-        }
+                    track.len(),
+                    &format!("start {k}"),
+                )
+                .map_err(|e| EnvError::Config {
+                    field: "demo_starts",
+                    reason: e.to_string(),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         if starts.is_empty() {
             if fraction > 0.0 {
                 return Err(EnvError::Config {

@@ -227,7 +227,17 @@ fn demo_starts_are_validated_and_used_by_training_resets() {
     let e = race
         .set_demo_starts(vec![demo(0), demo(9)], 0.5)
         .unwrap_err();
-    assert!(e.to_string().contains("start 1: next gate 9"), "{e}");
+    assert!(
+        e.to_string().contains("start 1") && e.to_string().contains("next gate 9"),
+        "{e}"
+    );
+    let mut nan = demo(0);
+    nan.velocity.y = f64::NAN;
+    let e = race.set_demo_starts(vec![demo(1), nan], 0.5).unwrap_err();
+    assert!(
+        e.to_string().contains("start 1") && e.to_string().contains("finite"),
+        "{e}"
+    );
     let e = race.set_demo_starts(vec![], 0.5).unwrap_err();
     assert!(e.to_string().contains("no starts"), "{e}");
     race.set_demo_starts(vec![], 0.0).unwrap();
