@@ -331,5 +331,9 @@ def test_demo_starts_from_a_point_mass_file(tmp_path, capsys):
         slung_train.main(["--task", "race1", "--out", str(tmp_path / "a"), *common, "--demo-fraction", "1.5"])
     with pytest.raises(SystemExit, match="not a race task"):
         slung_train.main(["--task", "hover1", "--out", str(tmp_path / "b"), *common])
+    slung_train.main(["--task", "race1", "--out", str(tmp_path / "g"), *common, "--demo-gates", "1"])
+    assert f"demo starts: 6 samples of {demo} (first, flying, toward gates 1)" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match=r"no sample flies toward gates \[2\]"):
+        slung_train.main(["--task", "race1", "--out", str(tmp_path / "h"), *common, "--demo-gates", "2"])
     with pytest.raises(SystemExit, match="cannot read it"):
         slung_train.main(["--task", "race1", "--out", str(tmp_path / "c"), *common[:-1], str(tmp_path / "none.json")])

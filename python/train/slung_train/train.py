@@ -297,6 +297,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="fraction of training resets that start on a demo sample (with --demo)")
     p.add_argument("--demo-laps", nargs="+", choices=["first", "flying"], default=["first", "flying"],
                    help="which of the demo file's laps to draw starts from")
+    p.add_argument("--demo-gates", nargs="+", type=int, default=None, metavar="GATE",
+                   help="keep only the demo samples flying toward these gates (1-based, as in the reports; "
+                   "default all)")
     p.add_argument("--hidden", type=int, nargs="+", default=[128, 128], help="MLP hidden sizes (actor and critic)")
     p.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
     p.add_argument("--no-random-ep-len", action="store_true", help="do not randomize initial episode lengths")
@@ -379,10 +382,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
         try:
             demo = load_demo_starts(args.demo, tuple(args.demo_laps))
+            if args.demo_gates is not None:
+                keep = np.isin(demo["next_gates"], [g - 1 for g in args.demo_gates])
+                if not keep.any():
+                    raise ValueError(f"no sample flies toward gates {args.demo_gates} (1-based)")
+                demo = {k: v[keep] for k, v in demo.items()}
             env.raw.set_demo_starts(**demo, fraction=args.demo_fraction)
         except ValueError as e:
             raise SystemExit(f"--demo {args.demo}: {e}") from None
-        print(f"demo starts: {len(demo['next_gates'])} samples of {args.demo} ({', '.join(args.demo_laps)}), "
+        gates = "" if args.demo_gates is None else f", toward gates {' '.join(map(str, args.demo_gates))}"
+        print(f"demo starts: {len(demo['next_gates'])} samples of {args.demo} ({', '.join(args.demo_laps)}{gates}), "
               f"{args.demo_fraction:g} of the training resets")
     if resume_infos is not None and (resume_infos["obs_dim"], resume_infos["act_dim"]) != (env.num_obs, env.num_actions):
         raise SystemExit(
