@@ -97,6 +97,41 @@ fn shape_str(shape: &[usize]) -> String {
 }
 
 /// Makes a freshly created view read-only (Python code must not write into Rust's buffers).
+/// The values of a 1-D integer array of length `len` as u32; `name` names it in errors
+/// (`{name}[i]` for an out-of-range value).
+fn u32_vector(name: &str, array: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<u32>> {
+    let Ok(untyped) = array.cast::<PyUntypedArray>() else {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must be a 1-D integer numpy.ndarray of length {len}, got {}",
+            type_name(array)
+        )));
+    };
+    let kind = untyped.dtype().kind();
+    if kind != b'i' && kind != b'u' {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must have an integer dtype, got {}",
+            untyped.dtype()
+        )));
+    }
+    if untyped.shape() != [len] {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape ({len},), got {}",
+            shape_str(untyped.shape())
+        )));
+    }
+    let as_i64 = array.call_method1("astype", ("int64",))?;
+    let as_i64 = as_i64.cast::<PyArray1<i64>>()?.try_readonly()?;
+    as_i64
+        .as_array()
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            u32::try_from(v)
+                .map_err(|_| PyValueError::new_err(format!("{name}[{i}] is out of range: {v}")))
+        })
+        .collect()
+}
+
 /// Rows of a float array of shape (K, 3), as f64.
 fn float_rows3(name: &str, array: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
     let Ok(untyped) = array.cast::<PyUntypedArray>() else {
@@ -544,35 +579,7 @@ impl PyVecEnv {
     fn set_episode_lengths(&mut self, lengths: &Bound<'_, PyAny>) -> PyResult<()> {
         self.check_usable()?;
         let n = self.num_envs;
-        let Ok(untyped) = lengths.cast::<PyUntypedArray>() else {
-            return Err(PyTypeError::new_err(format!(
-                "episode lengths must be a 1-D integer numpy.ndarray of length {n}, got {}",
-                type_name(lengths)
-            )));
-        };
-        let kind = untyped.dtype().kind();
-        if kind != b'i' && kind != b'u' {
-            return Err(PyTypeError::new_err(format!(
-                "episode lengths must have an integer dtype, got {}",
-                untyped.dtype()
-            )));
-        }
-        if untyped.shape() != [n] {
-            return Err(PyValueError::new_err(format!(
-                "episode lengths must have shape ({n},), got {}",
-                shape_str(untyped.shape())
-            )));
-        }
-        let as_i64 = lengths.call_method1("astype", ("int64",))?;
-        let as_i64 = as_i64.cast::<PyArray1<i64>>()?;
-        let readonly = as_i64.try_readonly()?;
-        let mut values = Vec::with_capacity(n);
-        for (i, &v) in readonly.as_array().iter().enumerate() {
-            let v = u32::try_from(v).map_err(|_| {
-                PyValueError::new_err(format!("episode length of env {i} is out of range: {v}"))
-            })?;
-            values.push(v);
-        }
+        let values = u32_vector("episode lengths", lengths, n)?;
         match guarded(|| self.env.set_episode_lengths(&values)) {
             Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => Err(PyValueError::new_err(e.to_string())),
@@ -607,27 +614,7 @@ impl PyVecEnv {
                 )));
             }
         }
-        let Ok(untyped) = next_gates.cast::<PyUntypedArray>() else {
-            return Err(PyTypeError::new_err(format!(
-                "next_gates must be a 1-D integer numpy.ndarray of length {k}, got {}",
-                type_name(next_gates)
-            )));
-        };
-        let kind = untyped.dtype().kind();
-        if kind != b'i' && kind != b'u' {
-            return Err(PyTypeError::new_err(format!(
-                "next_gates must have an integer dtype, got {}",
-                untyped.dtype()
-            )));
-        }
-        if untyped.shape() != [k] {
-            return Err(PyValueError::new_err(format!(
-                "next_gates must have shape ({k},), got {}",
-                shape_str(untyped.shape())
-            )));
-        }
-        let gates = next_gates.call_method1("astype", ("int64",))?;
-        let gates = gates.cast::<PyArray1<i64>>()?.try_readonly()?;
+        let gates = u32_vector("next_gates", next_gates, k)?;
         let Some(n_gates) = self.env.task().track().map(|t| t.len()) else {
             return Err(PyValueError::new_err(format!(
                 "demo starts: task `{}` is not a race task",
@@ -635,10 +622,7 @@ impl PyVecEnv {
             )));
         };
         let mut starts = Vec::with_capacity(k);
-        for (i, &g) in gates.as_array().iter().enumerate() {
-            let g = u32::try_from(g).map_err(|_| {
-                PyValueError::new_err(format!("next_gates[{i}] is out of range: {g}"))
-            })?;
+        for (i, &g) in gates.iter().enumerate() {
             let start = slung_tasks::race::DemoStart::new(
                 p[i],
                 v[i],
