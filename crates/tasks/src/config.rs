@@ -320,7 +320,9 @@ pub struct ReferenceConfig {
 }
 
 impl ReferenceConfig {
-    /// Distance [m] from `p` [m, world] to the nearest point of the lines.
+    /// Distance [m] from `p` [m, world] to the nearest point of the lines, by brute force over
+    /// every segment: the definition that [`crate::race::ReferenceIndex`] (what the reward
+    /// uses) is tested against.
     pub fn distance(&self, p: glam::DVec3) -> f64 {
         let mut best = f64::INFINITY;
         for line in &self.lines {
