@@ -340,11 +340,6 @@ impl ReferenceConfig {
         }
         best.sqrt()
     }
-
-    /// Metres beyond the tube: `max(0, distance − tube_m)`.
-    pub fn excess(&self, p: glam::DVec3) -> f64 {
-        (self.distance(p) - self.tube_m).max(0.0)
-    }
 }
 
 fn d_observe_gates() -> usize {

@@ -116,41 +116,28 @@ def _rate_limited_directions(z0, r, h, max_turn_rate):
     return (prod @ z0).reshape(k_seg, n, 3)
 
 
-def _rollout(p0, v0, dts, acc, g):
-    """Positions and velocities [m, m/s, world] at the segment ends.
+def _rollout(p0, v0, dts, acc, g, node_states: bool = False):
+    """Positions and velocities [m, m/s, world] at the segment ends; with `node_states` also
+    those (K, N, 3) at the start of every node.
 
     `dts` (K,) step length per segment [s]; `acc` (K, N, 3) thrust accelerations [m/s²]. Exact
     for piecewise-constant accelerations; vectorised over the nodes of a segment."""
     acc = acc - torch.tensor([0.0, 0.0, g], dtype=acc.dtype)
     p, v = p0, v0
-    ends_p, ends_v = [], []
+    ends_p, ends_v, node_p, node_v = [], [], [], []
     for k in range(acc.shape[0]):
         dt, a = dts[k], acc[k]
         cum = torch.cumsum(a, 0)
         step = v * dt + dt * dt * (cum - a) + 0.5 * dt * dt * a
+        if node_states:
+            node_p.append(p + torch.cumsum(step, 0) - step)
+            node_v.append(v + dt * (cum - a))
         p, v = p + step.sum(0), v + dt * cum[-1]
         ends_p.append(p)
         ends_v.append(v)
+    if node_states:
+        return torch.stack(ends_p), torch.stack(ends_v), torch.stack(node_p), torch.stack(node_v)
     return torch.stack(ends_p), torch.stack(ends_v)
-
-
-def _node_starts(p0, v0, dts, acc, g):
-    """Positions and velocities [m, m/s, world] (K, N, 3) at the start of every node (as
-    `_rollout`, node by node)."""
-    grav = torch.tensor([0.0, 0.0, g], dtype=acc.dtype)
-    p, v = p0, v0
-    ps, vs = [], []
-    for k in range(acc.shape[0]):
-        dt = dts[k]
-        row_p, row_v = [], []
-        for j in range(acc.shape[1]):
-            row_p.append(p)
-            row_v.append(v)
-            a = acc[k, j] - grav
-            p, v = p + v * dt + 0.5 * dt * dt * a, v + dt * a
-        ps.append(torch.stack(row_p))
-        vs.append(torch.stack(row_v))
-    return torch.stack(ps), torch.stack(vs)
 
 
 def trajectory(order: list[int], t, p0, v0, acc, g: float) -> list[dict]:
@@ -158,7 +145,7 @@ def trajectory(order: list[int], t, p0, v0, acc, g: float) -> list[dict]:
     acceleration [m/s², world] and the gate to pass next (0-based). `t` (K,) segment durations,
     `acc` (K, N, 3) thrust accelerations."""
     nodes = acc.shape[1]
-    ps, vs = _node_starts(p0, v0, t / nodes, acc, g)
+    _, _, ps, vs = _rollout(p0, v0, t / nodes, acc, g, node_states=True)
     out, t0 = [], 0.0
     for k, gate in enumerate(order):
         h = float(t[k]) / nodes
