@@ -150,6 +150,22 @@ def test_resume(run, tmp_path):
     assert slung_export.summarize(out / "policy.onnx")["slung.iterations"] == "3"
     # The task came from the checkpoint.
     assert (out / "task.toml").read_text() == before["infos"]["slung"]["task_spec"]
+    # The env's step counter (the race curriculum's clock) went on from the checkpoint's:
+    # 2 iterations of 16 steps, then one more.
+    assert before["infos"]["slung"]["env_steps_taken"] == 32
+    assert saved["infos"]["slung"]["env_steps_taken"] == 48
+
+
+def test_resume_of_an_older_checkpoint_restores_the_step_counter(run, tmp_path):
+    # Checkpoints written before `env_steps_taken` existed: iterations run × rollout length.
+    old = torch.load(run["out"] / "model_1.pt", weights_only=False)
+    del old["infos"]["slung"]["env_steps_taken"]
+    ckpt = tmp_path / "model_1.pt"
+    torch.save(old, ckpt)
+    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(tmp_path / "r"), "--envs", "8",
+                      "--steps-per-env", "16", "--threads", "1", "--no-random-ep-len", "--no-export"])
+    saved = torch.load(tmp_path / "r" / "model_2.pt", weights_only=False)
+    assert saved["infos"]["slung"]["env_steps_taken"] == 48
 
 
 def test_resume_refuses_a_mismatched_task(run, tmp_path):

@@ -186,6 +186,23 @@ def test_set_episode_lengths_checks_its_argument():
         env.set_episode_lengths(np.full(N, -1, np.int64))
 
 
+def test_steps_taken_drives_the_curriculum_and_checks_its_argument():
+    # The built-in race1's curriculum: level = 0 + steps_taken / 20000, capped at 1.
+    env = make_env(task="race1")
+    assert env.steps_taken == 0 and env.take_log()["train/curriculum_level"] == 0.0
+    for _ in range(3):
+        env.step(hover_actions(env))
+    assert env.steps_taken == 3  # counted per env, not per env step
+    env.steps_taken = 5000
+    assert env.take_log()["train/curriculum_level"] == pytest.approx(0.25)
+    env.steps_taken = 10**9
+    assert env.take_log()["train/curriculum_level"] == 1.0
+    for bad, words in [(-1, ">= 0"), (1.5, "integer"), ("7", "integer")]:
+        with pytest.raises(ValueError, match=words):
+            env.steps_taken = bad
+    assert env.steps_taken == 10**9  # a refused value changes nothing
+
+
 def test_take_log_is_a_dict_of_floats():
     env = make_env()
     for _ in range(5):

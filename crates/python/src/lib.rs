@@ -587,6 +587,33 @@ impl PyVecEnv {
         }
     }
 
+    /// Control steps each env has taken since construction (or since last set). It drives the
+    /// race randomization curriculum: level `initial + (1 − initial) · steps_taken / ramp_steps`.
+    /// Training saves it in checkpoints and sets it again on resume, so that the curriculum
+    /// continues where it was. Setting it takes an integer ≥ 0.
+    #[getter]
+    fn steps_taken(&self) -> PyResult<u64> {
+        self.check_usable()?;
+        Ok(self.env.steps_taken())
+    }
+
+    #[setter]
+    fn set_steps_taken(&mut self, steps: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.check_usable()?;
+        let Ok(n) = steps.extract::<i64>() else {
+            return Err(PyValueError::new_err(format!(
+                "steps_taken must be an integer >= 0, got {}",
+                steps
+                    .repr()
+                    .map_or_else(|_| "?".to_string(), |r| r.to_string())
+            )));
+        };
+        let n = u64::try_from(n)
+            .map_err(|_| PyValueError::new_err(format!("steps_taken must be >= 0, got {n}")))?;
+        self.env.set_steps_taken(n);
+        Ok(())
+    }
+
     /// Sets the demonstration starts of training resets (race tasks; a reverse curriculum from
     /// a reference line): from the next step on, an auto-reset starts on a uniformly drawn
     /// demo with probability `fraction`. `positions` [m, world], `velocities` [m/s, world] and

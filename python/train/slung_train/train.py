@@ -127,7 +127,12 @@ class SlungRunner(OnPolicyRunner):
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         merged = dict(infos or {})
-        merged[INFOS_KEY] = dict(self.slung_infos, iterations=self.current_learning_iteration + 1)
+        merged[INFOS_KEY] = dict(
+            self.slung_infos,
+            iterations=self.current_learning_iteration + 1,
+            # The env's step counter, which drives the race curriculum: restored on --resume.
+            env_steps_taken=int(self.env.raw.steps_taken),
+        )
         saved["infos"] = merged
         _atomic_write_bytes(Path(path), lambda tmp: torch.save(saved, tmp))
         self.logger.save_model(path, self.current_learning_iteration)
@@ -447,10 +452,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             _set_learning_rate(runner, args.lr)
         if args.grow_obs:
             _fit_new_normalizer_entries(runner, env, int(init_dict["infos"][INFOS_KEY]["obs_dim"]), steps=100)
+            env.raw.steps_taken = 0  # a warm start begins its own curriculum
     if args.resume:
         runner.load(args.resume, map_location="cpu")
         # rsl-rl stores the last finished iteration; continue after it.
         runner.current_learning_iteration = int(resume_dict["iter"]) + 1
+        # The curriculum continues where it was (checkpoints before this key: the iterations
+        # run times the rollout length, which is what the counter held).
+        steps = resume_infos.get("env_steps_taken")
+        if steps is None:
+            steps = runner.current_learning_iteration * int(resume_infos["train_cfg"]["num_steps_per_env"])
+        env.raw.steps_taken = int(steps)
         if args.lr_given:
             # The loaded optimizer carries its last rate; the adaptive rule would overwrite it at the
             # first mini-batch, a fixed schedule never would.
