@@ -18,15 +18,18 @@ for what in "$@"; do
     hover3)
       train --task hover3 --iterations 1000 "${common[@]}" --out runs/hover3-a --export policies/hover3.onnx ;;
     race1)
-      # Split-S directly, distributed init + curriculum on (built-in race1), action noise std ≤ 1;
-      # then low-noise fine-tunes with the training gate margin, the second with the progress
-      # reward measured to the gate openings; then a warm start observing the next two gates
-      # (grown observation, optimizer kept); pick by evaluation.
-      train --task crates/tasks/configs/race1.toml --iterations 4601 "${common[@]}" --out runs/race1b-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005
-      train --resume runs/race1b-a/model_4600.pt --task configs/race1_margin.toml --iterations 300 --threads 1 --out runs/race1b-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      train --resume runs/race1b-b/model_4900.pt --task configs/race1_opening.toml --iterations 900 --threads 1 --out runs/race1o-a --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      train --init-from runs/race1o-a/model_5800.pt --grow-obs --task configs/race1_opening2.toml --iterations 3701 "${common[@]}" --out runs/race1g2-o --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
-      python_m slung_train.export runs/race1g2-o/model_3700.pt --out policies/race1.onnx ;;
+      # From scratch on Split-S with demo starts on the point-mass line: 600 iterations under
+      # the seed's passage credit (progress to the opening), then the continuous credit, both
+      # with distributed init + curriculum and action noise std ≤ 1; then a low-noise fine-tune
+      # with the training gate margin; then a warm start observing the next two gates (grown
+      # observation, optimizer kept); pick by evaluation (policies/README.md, docs/race.md).
+      # Stage 2 originally ran before --resume restored the curriculum's step counter.
+      d=(--demo docs/results/pointmass_race1_demo.json --demo-fraction 0.3)
+      train --task configs/race1_scratch_open.toml --iterations 600 "${common[@]}" --out runs/race1so-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
+      train --resume runs/race1so-a/model_599.pt --task configs/race1_cont.toml --iterations 2901 "${common[@]}" --out runs/race1so-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
+      train --resume runs/race1so-a/model_3500.pt --task configs/race1_cont_fine.toml --iterations 2100 "${common[@]}" --out runs/race1so-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
+      train --init-from runs/race1so-b/model_5600.pt --grow-obs --task configs/race1_cont2.toml --iterations 3701 "${common[@]}" --out runs/race1so-c --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
+      python_m slung_train.export runs/race1so-c/model_3700.pt --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last four with the progress
