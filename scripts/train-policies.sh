@@ -28,8 +28,8 @@ for what in "$@"; do
       train --task configs/race1_scratch_open.toml --iterations 600 "${common[@]}" --out runs/race1so-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
       train --resume runs/race1so-a/model_599.pt --task configs/race1_cont.toml --iterations 2901 "${common[@]}" --out runs/race1so-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
       train --resume runs/race1so-a/model_3500.pt --task configs/race1_cont_fine.toml --iterations 2100 "${common[@]}" --out runs/race1so-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      train --init-from runs/race1so-b/model_5600.pt --grow-obs --task configs/race1_cont2.toml --iterations 3701 "${common[@]}" --out runs/race1so-c --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
-      python_m slung_train.export runs/race1so-c/model_3700.pt --out policies/race1.onnx ;;
+      train --init-from runs/race1so-b/model_5600.pt --grow-obs --task configs/race1_cont2.toml --iterations 5001 "${common[@]}" --out runs/race1so-c --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
+      python_m slung_train.export runs/race1so-c/model_5000.pt --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last four with the progress
