@@ -192,7 +192,7 @@ def test_steps_taken_drives_the_curriculum_and_checks_its_argument():
     assert env.steps_taken == 0 and env.take_log()["train/curriculum_level"] == 0.0
     for _ in range(3):
         env.step(hover_actions(env))
-    assert env.steps_taken == 3  # counted per env, not per env step
+    assert env.steps_taken == 3  # one per step() call (each env's count, not a sum over the envs)
     env.steps_taken = 5000
     assert env.take_log()["train/curriculum_level"] == pytest.approx(0.25)
     env.steps_taken = 10**9
