@@ -96,7 +96,6 @@ fn shape_str(shape: &[usize]) -> String {
     }
 }
 
-/// Makes a freshly created view read-only (Python code must not write into Rust's buffers).
 /// The values of a 1-D integer array of length `len` as u32; `name` names it in errors
 /// (`{name}[i]` for an out-of-range value).
 fn u32_vector(name: &str, array: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<u32>> {
@@ -164,6 +163,7 @@ fn float_rows3(name: &str, array: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> 
         .collect())
 }
 
+/// Makes a freshly created view read-only (Python code must not write into Rust's buffers).
 fn make_readonly(array: &Bound<'_, PyAny>) -> PyResult<()> {
     let kwargs = PyDict::new(array.py());
     kwargs.set_item("write", false)?;
