@@ -353,3 +353,57 @@ def test_demo_starts_from_a_point_mass_file(tmp_path, capsys):
         slung_train.main(["--task", "race1", "--out", str(tmp_path / "h"), *common, "--demo-gates", "2"])
     with pytest.raises(SystemExit, match="cannot read it"):
         slung_train.main(["--task", "race1", "--out", str(tmp_path / "c"), *common[:-1], str(tmp_path / "none.json")])
+
+
+def test_onnx_import_gives_back_the_exported_actor(run, tmp_path):
+    """An exported policy read back (`onnx_import`) computes what the checkpoint's actor did, to
+    float precision, and carries its task; malformed files are refused by name."""
+    from slung_train import onnx_import
+
+    obs = observations()
+    ckpt = onnx_import.checkpoint_from_onnx(run["onnx"], std=0.07)
+    path = tmp_path / "from_onnx.pt"
+    torch.save(ckpt, path)
+    got = torch_actions(path, obs)
+    want = torch_actions(run["out"] / "model_1.pt", obs)
+    assert np.max(np.abs(got - want)) < TOL
+    sd = ckpt["actor_state_dict"]
+    assert torch.allclose(sd["distribution.std_param"], torch.full_like(sd["distribution.std_param"], 0.07))
+    assert int(sd["obs_normalizer.count"]) == onnx_import.NORMALIZER_COUNT
+    # The critic is fresh but normalizes the observation as the actor does.
+    assert torch.equal(ckpt["critic_state_dict"]["obs_normalizer._mean"], sd["obs_normalizer._mean"])
+    infos = ckpt["infos"]["slung"]
+    assert infos["task_name"] == "hover1" and infos["obs_dim"] == obs.shape[1]
+    bad = onnx.load(str(run["onnx"]))
+    del bad.metadata_props[:]
+    onnx.save(bad, str(tmp_path / "bare.onnx"))
+    with pytest.raises(ValueError, match="metadata 'slung.task' missing"):
+        onnx_import.checkpoint_from_onnx(tmp_path / "bare.onnx", std=0.1)
+    with pytest.raises(ValueError, match="std must be positive"):
+        onnx_import.checkpoint_from_onnx(run["onnx"], std=0.0)
+
+
+def test_init_from_onnx_trains_the_critic_first(run, tmp_path):
+    """`--init-from POLICY.onnx`: the first --critic-warmup iterations leave the actor exactly as
+    exported and fit the critic; the iterations after them train both."""
+    out = tmp_path / "onnx_warm"
+    obs = observations()
+    want = torch_actions(run["out"] / "model_1.pt", obs)
+    summary = slung_train.main(["--init-from", str(run["onnx"]), "--iterations", "3", "--critic-warmup", "2",
+                                "--out", str(out), "--envs", "8", "--steps-per-env", "16", "--threads", "1",
+                                "--save-interval", "1", "--no-export", "--reset-std", "0.2"])
+    assert summary["first_iteration"] == 0 and summary["total_iterations"] == 3
+    assert np.max(np.abs(torch_actions(out / "model_1.pt", obs) - want)) < 1e-3  # normalizer drift only
+    warm = torch.load(out / "model_1.pt", weights_only=False)
+    init = torch.load(out / "init_from_onnx.pt", weights_only=False)
+    assert torch.equal(warm["actor_state_dict"]["mlp.0.weight"], init["actor_state_dict"]["mlp.0.weight"])
+    assert torch.equal(warm["actor_state_dict"]["distribution.std_param"], init["actor_state_dict"]["distribution.std_param"])
+    assert not torch.equal(warm["critic_state_dict"]["mlp.0.weight"], init["critic_state_dict"]["mlp.0.weight"])
+    last = torch.load(out / "model_2.pt", weights_only=False)
+    assert not torch.equal(last["actor_state_dict"]["mlp.0.weight"], init["actor_state_dict"]["mlp.0.weight"])
+    assert last["infos"]["slung"]["init_from"] == str(run["onnx"])
+    with pytest.raises(SystemExit, match="--critic-warmup .* must be below --iterations"):
+        slung_train.main(["--init-from", str(run["onnx"]), "--iterations", "2", "--critic-warmup", "2",
+                          "--out", str(tmp_path / "x"), "--envs", "2", "--threads", "1"])
+    with pytest.raises(SystemExit, match="--critic-warmup needs --init-from"):
+        slung_train.main([*ARGS, "--iterations", "2", "--critic-warmup", "1", "--out", str(tmp_path / "y")])

@@ -155,6 +155,29 @@ def _set_action_std(runner: OnPolicyRunner, std: float) -> None:
             dist.log_std_param.fill_(float(np.log(std)))
 
 
+def critic_warmup(runner: OnPolicyRunner, iterations: int, lr: float, random_ep_len: bool) -> None:
+    """Runs `iterations` PPO iterations that train only the critic: the actor's parameters (its
+    MLP and action std) take no gradient, the rate is fixed at `lr`. Afterwards the actor trains
+    again with the schedule and rate it had, and the runner's iteration counter continues after
+    the warm-up (the next `learn` starts at the following iteration)."""
+    alg = runner.alg
+    actor_params = list(alg.actor.parameters())
+    grads = [p.requires_grad for p in actor_params]
+    schedule, rate = alg.schedule, alg.learning_rate
+    for p in actor_params:
+        p.requires_grad_(False)
+    alg.schedule = "fixed"
+    _set_learning_rate(runner, lr)
+    try:
+        runner.learn(num_learning_iterations=iterations, init_at_random_ep_len=random_ep_len)
+    finally:
+        for p, g in zip(actor_params, grads):
+            p.requires_grad_(g)
+        alg.schedule = schedule
+        _set_learning_rate(runner, rate)
+    runner.current_learning_iteration += 1
+
+
 def grow_observation(checkpoint: dict, obs_dim: int) -> dict:
     """A copy of `checkpoint` whose actor and critic take `obs_dim` observations instead of fewer.
 
@@ -234,13 +257,23 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         prog="python -m slung_train.train",
         description="Train a slung task with rsl-rl PPO on the Rust vectorized env.",
     )
-    p.add_argument("--task", default=None, help="builtin task name or task .toml (default hover1, or the checkpoint's task on --resume)")
+    p.add_argument("--task", default=None, help="builtin task name or task .toml (default hover1, or the checkpoint's task on --resume/--init-from)")
     p.add_argument("--iterations", type=int, default=300, help="PPO iterations to run (more, on --resume)")
     p.add_argument("--envs", type=int, default=100, help="parallel envs")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="run directory (default runs/<task>-<time>, or the checkpoint's directory on --resume)")
     p.add_argument("--resume", default=None, metavar="CKPT", help="continue from this checkpoint (weights, optimizer, normalizer, iteration)")
-    p.add_argument("--init-from", default=None, metavar="CKPT", help="warm start: load actor and critic (incl. normalizers) from a checkpoint of another task with the same sizes (progressive training: circle → figure8 → split_s); optimizer and iteration start fresh")
+    p.add_argument("--init-from", default=None, metavar="CKPT", help="warm start: load actor and critic (incl. normalizers) from a checkpoint of another task with the same sizes (progressive training: circle → figure8 → split_s); optimizer and iteration start fresh. An exported policy (.onnx, e.g. policies/race3.onnx) gives the actor exactly, a fresh critic (see --critic-warmup) and the action std of --reset-std (else --init-std)")
+    p.add_argument(
+        "--critic-warmup",
+        type=int,
+        default=None,
+        metavar="N",
+        help="with --init-from: the first N of --iterations train only the critic (actor and action std "
+        "frozen, fixed rate --critic-warmup-lr), so that a fresh critic's first advantages do not move a "
+        "trained actor; default 100 for an .onnx warm start, else 0",
+    )
+    p.add_argument("--critic-warmup-lr", type=float, default=1e-3, help="learning rate of the critic warm-up")
     p.add_argument(
         "--grow-obs",
         action="store_true",
@@ -328,6 +361,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise SystemExit("--resume and --init-from exclude each other")
     if args.grow_obs and not args.init_from:
         raise SystemExit("--grow-obs needs --init-from")
+    init_onnx = bool(args.init_from) and str(args.init_from).lower().endswith(".onnx")
+    if args.critic_warmup is None:
+        args.critic_warmup = 100 if init_onnx else 0
+    if args.critic_warmup < 0:
+        raise SystemExit(f"--critic-warmup must be at least 0, got {args.critic_warmup}")
+    if args.critic_warmup > 0 and not args.init_from:
+        raise SystemExit("--critic-warmup needs --init-from")
+    if args.critic_warmup >= args.iterations:
+        raise SystemExit(f"--critic-warmup ({args.critic_warmup}) must be below --iterations ({args.iterations})")
+    if not args.critic_warmup_lr > 0:
+        raise SystemExit(f"--critic-warmup-lr must be positive, got {args.critic_warmup_lr}")
     for name in ("epochs", "mini_batches", "steps_per_env", "envs"):
         if getattr(args, name) < 1:
             raise SystemExit(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}")
@@ -347,7 +391,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     init_infos = None
     init_path = args.init_from  # the checkpoint to load; a grown copy with --grow-obs
     grown_optimizer = False  # whether that copy carries the (grown) optimizer state
-    if args.init_from:
+    if init_onnx:
+        from slung_train.onnx_import import checkpoint_from_onnx
+
+        try:
+            init_dict = checkpoint_from_onnx(args.init_from, std=args.reset_std or args.init_std, seed=args.seed)
+        except (ValueError, OSError) as e:
+            raise SystemExit(f"--init-from {args.init_from}: {e}") from None
+        init_infos = init_dict["infos"][INFOS_KEY]
+        # The file runner.load reads, kept beside the run (its actor is the ONNX policy's).
+        init_path = None
+    elif args.init_from:
         init_dict = torch.load(args.init_from, map_location="cpu", weights_only=False)
         init_infos = (init_dict.get("infos") or {}).get(INFOS_KEY)
         if init_infos is None:
@@ -372,6 +426,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         task = str(out / "task.toml")
         if not (out / "task.toml").exists() or (out / "task.toml").read_text() != resume_infos["task_spec"]:
             _atomic_write_text(out / "task.toml", resume_infos["task_spec"])
+    if task is None and init_infos is not None:
+        # A warm start without --task trains the task its policy was trained on.
+        task = str(out / "task.toml")
+        if not (out / "task.toml").exists() or (out / "task.toml").read_text() != init_infos["task_spec"]:
+            _atomic_write_text(out / "task.toml", init_infos["task_spec"])
     task = task or "hover1"
 
     torch_threads = args.torch_threads or (args.threads if args.threads > 0 else os.cpu_count() or 1)
@@ -403,6 +462,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"task {task} has obs/act sizes ({env.num_obs}, {env.num_actions}) but the checkpoint "
             f"was trained with ({resume_infos['obs_dim']}, {resume_infos['act_dim']})"
         )
+    if init_onnx:
+        init_path = out / "init_from_onnx.pt"
+        _atomic_write_bytes(init_path, lambda tmp: torch.save(init_dict, tmp))
     if args.grow_obs and init_infos is not None and init_infos["act_dim"] == env.num_actions:
         try:
             grown = grow_observation(init_dict, env.num_obs)
@@ -472,7 +534,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     start_it = runner.current_learning_iteration
 
     wall0 = time.perf_counter()
-    runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=not args.no_random_ep_len)
+    main_iterations = args.iterations
+    random_ep_len = not args.no_random_ep_len
+    if args.critic_warmup > 0:
+        print(f"critic warm-up: {args.critic_warmup} iterations with the actor frozen")
+        critic_warmup(runner, args.critic_warmup, args.critic_warmup_lr, random_ep_len)
+        main_iterations -= args.critic_warmup
+        random_ep_len = False
+    runner.learn(num_learning_iterations=main_iterations, init_at_random_ep_len=random_ep_len)
     wall = time.perf_counter() - wall0
 
     last_it = runner.current_learning_iteration
