@@ -399,6 +399,13 @@ def test_init_from_onnx_trains_the_critic_first(run, tmp_path):
     assert torch.equal(warm["actor_state_dict"]["mlp.0.weight"], init["actor_state_dict"]["mlp.0.weight"])
     assert torch.equal(warm["actor_state_dict"]["distribution.std_param"], init["actor_state_dict"]["distribution.std_param"])
     assert not torch.equal(warm["critic_state_dict"]["mlp.0.weight"], init["critic_state_dict"]["mlp.0.weight"])
+    # The actor's Adam moments were measured during the warm-up (rate 0), and the checkpoint
+    # stores the optimizer as the one group rsl-rl builds, so that it resumes.
+    opt = warm["optimizer_state_dict"]
+    assert len(opt["param_groups"]) == 1 and opt["param_groups"][0]["lr"] == pytest.approx(1e-3)
+    assert float(opt["state"][0]["exp_avg_sq"].sum()) > 0.0
+    slung_train.main(["--resume", str(out / "model_1.pt"), "--iterations", "1", "--out", str(tmp_path / "resumed"),
+                      "--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export"])
     last = torch.load(out / "model_2.pt", weights_only=False)
     assert not torch.equal(last["actor_state_dict"]["mlp.0.weight"], init["actor_state_dict"]["mlp.0.weight"])
     assert last["infos"]["slung"]["init_from"] == str(run["onnx"])

@@ -113,6 +113,8 @@ class SlungRunner(OnPolicyRunner):
         self.collect_time = 0.0
         self.learn_time = 0.0
         self.iterations_run = 0
+        #: The run's learning rate while a critic warm-up holds the optimizer (`critic_warmup`).
+        self.warmup_rate = 0.0
         log = self.logger.log
 
         def timed_log(*a: Any, **kw: Any) -> None:
@@ -125,6 +127,12 @@ class SlungRunner(OnPolicyRunner):
 
     def save(self, path: str, infos: dict | None = None) -> None:
         saved = self.alg.save()
+        groups = saved["optimizer_state_dict"]["param_groups"]
+        if len(groups) > 1:
+            # Written during a critic warm-up: stored as the one group rsl-rl builds, at the run's
+            # rate, so that --resume loads it (the indices already run actor first, then critic).
+            merged = dict(groups[0], params=[i for g in groups for i in g["params"]], lr=self.warmup_rate)
+            saved["optimizer_state_dict"] = dict(saved["optimizer_state_dict"], param_groups=[merged])
         saved["iter"] = self.current_learning_iteration
         merged = dict(infos or {})
         merged[INFOS_KEY] = dict(
@@ -156,25 +164,38 @@ def _set_action_std(runner: OnPolicyRunner, std: float) -> None:
 
 
 def critic_warmup(runner: OnPolicyRunner, iterations: int, lr: float, random_ep_len: bool) -> None:
-    """Runs `iterations` PPO iterations that train only the critic: the actor's parameters (its
-    MLP and action std) take no gradient, the rate is fixed at `lr`. Afterwards the actor trains
-    again with the schedule and rate it had, and the runner's iteration counter continues after
-    the warm-up (the next `learn` starts at the following iteration)."""
+    """Runs `iterations` PPO iterations that train only the critic, then hands the actor back to
+    PPO with an optimizer that is already warm.
+
+    During the warm-up the optimizer has two parameter groups: the critic's at the fixed rate
+    `lr`, and the actor's (MLP and action std) at rate 0. Adam still accumulates the actor's
+    moments there, so when the actor starts to train its steps are scaled by the gradients'
+    measured noise; a fresh Adam would instead move every weight by about the full rate at each
+    of its first steps, whatever the noise, which throws a fine-tuned policy off its line.
+    Afterwards the optimizer is one group again (as rsl-rl builds it and as checkpoints store
+    it), with the moments kept and the schedule and rate the run had; the runner's iteration
+    counter continues after the warm-up."""
     alg = runner.alg
+    old = alg.optimizer
     actor_params = list(alg.actor.parameters())
-    grads = [p.requires_grad for p in actor_params]
+    critic_params = list(alg.critic.parameters())
+    cls = type(old)
+    defaults = {k: v for k, v in old.defaults.items() if k != "lr"}
     schedule, rate = alg.schedule, alg.learning_rate
-    for p in actor_params:
-        p.requires_grad_(False)
+    runner.warmup_rate = rate
+    alg.optimizer = cls([{"params": actor_params, "lr": 0.0}, {"params": critic_params, "lr": lr}], **defaults)
     alg.schedule = "fixed"
-    _set_learning_rate(runner, lr)
+    alg.learning_rate = lr
     try:
         runner.learn(num_learning_iterations=iterations, init_at_random_ep_len=random_ep_len)
     finally:
-        for p, g in zip(actor_params, grads):
-            p.requires_grad_(g)
+        warm = alg.optimizer
+        alg.optimizer = cls([*actor_params, *critic_params], lr=rate, **defaults)
+        for p in (*actor_params, *critic_params):
+            if p in warm.state:
+                alg.optimizer.state[p] = warm.state[p]
         alg.schedule = schedule
-        _set_learning_rate(runner, rate)
+        alg.learning_rate = rate
     runner.current_learning_iteration += 1
 
 
