@@ -414,3 +414,30 @@ def test_init_from_onnx_trains_the_critic_first(run, tmp_path):
                           "--out", str(tmp_path / "x"), "--envs", "2", "--threads", "1"])
     with pytest.raises(SystemExit, match="--critic-warmup needs --init-from"):
         slung_train.main([*ARGS, "--iterations", "2", "--critic-warmup", "1", "--out", str(tmp_path / "y")])
+
+
+def test_critic_lr_trains_the_critic_at_its_own_rate(run, tmp_path):
+    """`--critic-lr`: after the warm-up the actor steps at --lr and the critic at its own rate;
+    checkpoints store one group at the actor's rate, and --resume --critic-lr splits it again."""
+    out = tmp_path / "critic_lr"
+    common = ["--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export", "--schedule", "fixed"]
+    slung_train.main(["--init-from", str(run["onnx"]), "--iterations", "4", "--critic-warmup", "2", "--out", str(out),
+                      "--save-interval", "1", "--reset-std", "0.2", "--lr", "1e-9", "--critic-lr", "1e-3", *common])
+    init = torch.load(out / "init_from_onnx.pt", weights_only=False)
+    warm, last = (torch.load(out / f"model_{i}.pt", weights_only=False) for i in (1, 3))
+    for ckpt in (warm, last):
+        groups = ckpt["optimizer_state_dict"]["param_groups"]
+        assert len(groups) == 1 and groups[0]["lr"] == pytest.approx(1e-9)
+    # At 1e-9 the actor stays within float noise of the export; the critic moved at 1e-3 after the warm-up.
+    a0, a3 = init["actor_state_dict"]["mlp.0.weight"], last["actor_state_dict"]["mlp.0.weight"]
+    assert float((a3 - a0).abs().max()) < 1e-6
+    c1, c3 = warm["critic_state_dict"]["mlp.0.weight"], last["critic_state_dict"]["mlp.0.weight"]
+    assert float((c3 - c1).abs().max()) > 1e-4
+    resumed = tmp_path / "critic_lr_resumed"
+    slung_train.main(["--resume", str(out / "model_3.pt"), "--iterations", "1", "--out", str(resumed),
+                      "--lr", "1e-9", "--critic-lr", "1e-3", *common])
+    again = torch.load(resumed / "model_4.pt", weights_only=False)
+    assert float((again["actor_state_dict"]["mlp.0.weight"] - a3).abs().max()) < 1e-6
+    assert float((again["critic_state_dict"]["mlp.0.weight"] - c3).abs().max()) > 1e-4
+    with pytest.raises(SystemExit, match="--critic-lr needs --schedule fixed"):
+        slung_train.main([*ARGS, "--iterations", "2", "--critic-lr", "1e-3", "--out", str(tmp_path / "z")])

@@ -113,7 +113,9 @@ class SlungRunner(OnPolicyRunner):
         self.collect_time = 0.0
         self.learn_time = 0.0
         self.iterations_run = 0
-        #: The run's learning rate while a critic warm-up holds the optimizer (`critic_warmup`).
+        #: The rate a checkpoint's one parameter group is stored at while the optimizer holds two
+        #: (the actor's and the critic's: a critic warm-up, `critic_warmup`, or `--critic-lr`,
+        #: `split_critic_rate`): the actor's rate of the run.
         self.warmup_rate = 0.0
         log = self.logger.log
 
@@ -129,8 +131,9 @@ class SlungRunner(OnPolicyRunner):
         saved = self.alg.save()
         groups = saved["optimizer_state_dict"]["param_groups"]
         if len(groups) > 1:
-            # Written during a critic warm-up: stored as the one group rsl-rl builds, at the run's
-            # rate, so that --resume loads it (the indices already run actor first, then critic).
+            # Written while the critic has its own rate (a warm-up or --critic-lr): stored as the
+            # one group rsl-rl builds, at the actor's rate, so that --resume loads it (the indices
+            # already run actor first, then critic); --resume --critic-lr splits it again.
             merged = dict(groups[0], params=[i for g in groups for i in g["params"]], lr=self.warmup_rate)
             saved["optimizer_state_dict"] = dict(saved["optimizer_state_dict"], param_groups=[merged])
         saved["iter"] = self.current_learning_iteration
@@ -163,7 +166,9 @@ def _set_action_std(runner: OnPolicyRunner, std: float) -> None:
             dist.log_std_param.fill_(float(np.log(std)))
 
 
-def critic_warmup(runner: OnPolicyRunner, iterations: int, lr: float, random_ep_len: bool) -> None:
+def critic_warmup(
+    runner: OnPolicyRunner, iterations: int, lr: float, random_ep_len: bool, critic_lr: float | None = None
+) -> None:
     """Runs `iterations` PPO iterations that train only the critic, then hands the actor back to
     PPO with an optimizer that is already warm.
 
@@ -173,30 +178,52 @@ def critic_warmup(runner: OnPolicyRunner, iterations: int, lr: float, random_ep_
     measured noise; a fresh Adam would instead move every weight by about the full rate at each
     of its first steps, whatever the noise, which throws a fine-tuned policy off its line.
     Afterwards the optimizer is one group again (as rsl-rl builds it and as checkpoints store
-    it), with the moments kept and the schedule and rate the run had; the runner's iteration
+    it), with the moments kept and the schedule and rate the run had, or with `critic_lr` two
+    groups again, the critic at that fixed rate (`split_critic_rate`); the runner's iteration
     counter continues after the warm-up."""
     alg = runner.alg
-    old = alg.optimizer
     actor_params = list(alg.actor.parameters())
     critic_params = list(alg.critic.parameters())
-    cls = type(old)
-    defaults = {k: v for k, v in old.defaults.items() if k != "lr"}
     schedule, rate = alg.schedule, alg.learning_rate
     runner.warmup_rate = rate
-    alg.optimizer = cls([{"params": actor_params, "lr": 0.0}, {"params": critic_params, "lr": lr}], **defaults)
+    _regroup_optimizer(alg, [(actor_params, 0.0), (critic_params, lr)])
     alg.schedule = "fixed"
     alg.learning_rate = lr
     try:
         runner.learn(num_learning_iterations=iterations, init_at_random_ep_len=random_ep_len)
     finally:
-        warm = alg.optimizer
-        alg.optimizer = cls([*actor_params, *critic_params], lr=rate, **defaults)
-        for p in (*actor_params, *critic_params):
-            if p in warm.state:
-                alg.optimizer.state[p] = warm.state[p]
         alg.schedule = schedule
         alg.learning_rate = rate
+        if critic_lr is None:
+            _regroup_optimizer(alg, [(actor_params + critic_params, rate)])
+        else:
+            _regroup_optimizer(alg, [(actor_params, rate), (critic_params, critic_lr)])
     runner.current_learning_iteration += 1
+
+
+def _regroup_optimizer(alg: Any, groups: list[tuple[list, float]]) -> None:
+    """Replaces `alg.optimizer` by one of the same class and settings whose parameter groups are
+    `groups` (parameters, rate), keeping every parameter's state (Adam's moments and step)."""
+    old = alg.optimizer
+    defaults = {k: v for k, v in old.defaults.items() if k != "lr"}
+    new = type(old)([{"params": params, "lr": lr} for params, lr in groups], **defaults)
+    for group in groups:
+        for p in group[0]:
+            if p in old.state:
+                new.state[p] = old.state[p]
+    alg.optimizer = new
+
+
+def split_critic_rate(runner: OnPolicyRunner, critic_lr: float) -> None:
+    """Gives the critic its own fixed rate `critic_lr` [1/step] for the rest of the run, the actor
+    keeping the run's rate (`--critic-lr`; fixed schedule only: rsl-rl's adaptive rule sets every
+    group to one rate). The optimizer's state is kept; checkpoints store one group at the actor's
+    rate (`SlungRunner.save`)."""
+    alg = runner.alg
+    runner.warmup_rate = alg.learning_rate
+    _regroup_optimizer(
+        alg, [(list(alg.actor.parameters()), alg.learning_rate), (list(alg.critic.parameters()), critic_lr)]
+    )
 
 
 def grow_observation(checkpoint: dict, obs_dim: int) -> dict:
@@ -294,7 +321,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "frozen, fixed rate --critic-warmup-lr), so that a fresh critic's first advantages do not move a "
         "trained actor; default 100 for an .onnx warm start, else 0",
     )
-    p.add_argument("--critic-warmup-lr", type=float, default=1e-3, help="learning rate of the critic warm-up")
+    p.add_argument("--critic-warmup-lr", type=float, default=None,
+                   help="learning rate of the critic warm-up (default --critic-lr, else 1e-3)")
+    p.add_argument(
+        "--critic-lr",
+        type=float,
+        default=None,
+        metavar="RATE",
+        help="train the critic at this fixed rate for the whole run, the actor at --lr (needs --schedule "
+        "fixed). A fine-tune at a small --lr otherwise leaves a fresh or mis-fitted critic where it is",
+    )
     p.add_argument(
         "--grow-obs",
         action="store_true",
@@ -391,6 +427,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise SystemExit("--critic-warmup needs --init-from")
     if args.critic_warmup >= args.iterations:
         raise SystemExit(f"--critic-warmup ({args.critic_warmup}) must be below --iterations ({args.iterations})")
+    if args.critic_lr is not None:
+        if not args.critic_lr > 0:
+            raise SystemExit(f"--critic-lr must be positive, got {args.critic_lr}")
+        if args.schedule != "fixed":
+            raise SystemExit("--critic-lr needs --schedule fixed (the adaptive rule sets one rate for all)")
+    if args.critic_warmup_lr is None:
+        args.critic_warmup_lr = args.critic_lr if args.critic_lr is not None else 1e-3
     if not args.critic_warmup_lr > 0:
         raise SystemExit(f"--critic-warmup-lr must be positive, got {args.critic_warmup_lr}")
     for name in ("epochs", "mini_batches", "steps_per_env", "envs"):
@@ -559,9 +602,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     random_ep_len = not args.no_random_ep_len
     if args.critic_warmup > 0:
         print(f"critic warm-up: {args.critic_warmup} iterations with the actor frozen")
-        critic_warmup(runner, args.critic_warmup, args.critic_warmup_lr, random_ep_len)
+        critic_warmup(runner, args.critic_warmup, args.critic_warmup_lr, random_ep_len, args.critic_lr)
         main_iterations -= args.critic_warmup
         random_ep_len = False
+    elif args.critic_lr is not None:
+        split_critic_rate(runner, args.critic_lr)
     runner.learn(num_learning_iterations=main_iterations, init_at_random_ep_len=random_ep_len)
     wall = time.perf_counter() - wall0
 
