@@ -2,7 +2,7 @@
 # Retrains the shipped policies the way they were trained (policies/README.md). Long: run it in
 # the background (nohup). Iteration counts are the ones the shipped runs actually ran; runs
 # that were stopped by hand at a checkpoint are written here with the count they reached.
-# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3]...
+# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3|race3-scratch]...
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -54,6 +54,43 @@ for what in "$@"; do
       train --resume runs/race3c-e/model_24100.pt --task configs/race3_cont2.toml --iterations 2600 --threads 1 --out runs/race3n-a --save-interval 100 --no-export --reset-std 0.08 --max-std 0.1 --entropy-coef 0.0 --schedule fixed --lr 5e-6
       train --resume runs/race3n-a/model_26700.pt --task configs/race3_cont2.toml --iterations 5200 --threads 1 --out runs/race3n-b --save-interval 100 --no-export --reset-std 0.04 --max-std 0.05 --entropy-coef 0.0 --schedule fixed --lr 2.5e-6
       python_m slung_train.export runs/race3n-b/model_31900.pt --out policies/race3.onnx ;;
-    *) echo "unknown policy $what (hover1, hover3, race1, race3)" >&2; exit 2 ;;
+    race3-scratch)
+      # Not shipped: race3 from scratch on Split-S (docs/race.md, "race3 from scratch at lower
+      # action noise"): 1500 iterations under the seed's reward with demo starts, 2000 under the
+      # continuous credit, 6600 of the margin fine-tune at std ≤ 1, then std 0.1 (≤ 0.15).
+      # Deterministic with these settings: a replay gives the same checkpoints. Each stage goes
+      # on from its latest checkpoint in runs/ or policies/checkpoints/ (RUN_model_N.pt), and is
+      # skipped once it has reached its last iteration.
+      d=(--demo docs/results/pointmass_race3_demo.json --demo-fraction 0.3)
+      latest() {  # latest checkpoint of run $1, or nothing
+        local f
+        for f in "runs/$1"/model_*.pt "policies/checkpoints/$1"_model_*.pt; do [[ -f "$f" ]] && echo "${f##*model_} $f"; done \
+          | sort -n | tail -n 1 | cut -d' ' -f2
+      }
+      step() { local f="${1##*model_}"; echo "${f%.pt}"; }
+      # stage RUN LAST FROM ARGS…: train RUN up to iteration LAST, from its own latest checkpoint
+      # or else from FROM (a checkpoint, or "scratch").
+      stage() {
+        local run="$1" last="$2" from="$3" ck
+        shift 3
+        ck="$(latest "$run")"
+        if [[ -n "$ck" ]]; then
+          (( $(step "$ck") >= last )) && return 0
+          from="$ck"
+        fi
+        if [[ "$from" == scratch ]]; then
+          train --iterations $((last + 1)) "${common[@]}" --out "runs/$run" --save-interval 100 --no-export "$@"
+        else
+          train --resume "$from" --iterations $((last - $(step "$from"))) "${common[@]}" --out "runs/$run" --save-interval 100 --no-export "$@"
+        fi
+      }
+      # (A stage whose successor has a checkpoint already is not needed.)
+      [[ -n "$(latest race3sdc-a)$(latest race3sdc-b)" ]] ||
+        stage race3sd-a 1500 scratch --task crates/tasks/configs/race3.toml --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
+      [[ -n "$(latest race3sdc-b)" ]] ||
+        stage race3sdc-a 3500 "$(latest race3sd-a)" --task configs/race3_cont.toml --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
+      stage race3sdc-b 10100 "$(latest race3sdc-a)" --task configs/race3_cont_fine.toml --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
+      stage race3sdc-d 12400 "$(latest race3sdc-b)" --task configs/race3_cont_fine.toml --reset-std 0.1 --max-std 0.15 --entropy-coef 0.0 ;;
+    *) echo "unknown policy $what (hover1, hover3, race1, race3, race3-scratch)" >&2; exit 2 ;;
   esac
 done
