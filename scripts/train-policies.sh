@@ -60,7 +60,8 @@ for what in "$@"; do
       # continuous credit, 6600 of the margin fine-tune at std ≤ 1, then std 0.1 (≤ 0.15).
       # Deterministic with these settings: a replay gives the same checkpoints. Each stage goes
       # on from its latest checkpoint in runs/ or policies/checkpoints/ (RUN_model_N.pt), and is
-      # skipped once it has reached its last iteration.
+      # skipped once it has reached its last iteration (going on within a stage is not bit for bit
+      # the uninterrupted run: the random streams start afresh at a resume).
       d=(--demo docs/results/pointmass_race3_demo.json --demo-fraction 0.3)
       latest() {  # latest checkpoint of run $1, or nothing
         local f
@@ -77,6 +78,12 @@ for what in "$@"; do
         if [[ -n "$ck" ]]; then
           (( $(step "$ck") >= last )) && return 0
           from="$ck"
+          # Going on within the stage: the action std is the checkpoint's, not reset again.
+          local a=() i
+          for ((i = 1; i <= $#; i++)); do
+            if [[ "${!i}" == --reset-std ]]; then i=$((i + 1)); else a+=("${!i}"); fi
+          done
+          set -- "${a[@]}"
         fi
         if [[ "$from" == scratch ]]; then
           train --iterations $((last + 1)) "${common[@]}" --out "runs/$run" --save-interval 100 --no-export "$@"
