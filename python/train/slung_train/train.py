@@ -116,7 +116,7 @@ class SlungRunner(OnPolicyRunner):
         #: The rate a checkpoint's one parameter group is stored at while the optimizer holds two
         #: (the actor's and the critic's: a critic warm-up, `critic_warmup`, or `--critic-lr`,
         #: `split_critic_rate`): the actor's rate of the run.
-        self.warmup_rate = 0.0
+        self.saved_rate = 0.0
         log = self.logger.log
 
         def timed_log(*a: Any, **kw: Any) -> None:
@@ -134,7 +134,7 @@ class SlungRunner(OnPolicyRunner):
             # Written while the critic has its own rate (a warm-up or --critic-lr): stored as the
             # one group rsl-rl builds, at the actor's rate, so that --resume loads it (the indices
             # already run actor first, then critic); --resume --critic-lr splits it again.
-            merged = dict(groups[0], params=[i for g in groups for i in g["params"]], lr=self.warmup_rate)
+            merged = dict(groups[0], params=[i for g in groups for i in g["params"]], lr=self.saved_rate)
             saved["optimizer_state_dict"] = dict(saved["optimizer_state_dict"], param_groups=[merged])
         saved["iter"] = self.current_learning_iteration
         merged = dict(infos or {})
@@ -185,7 +185,7 @@ def critic_warmup(
     actor_params = list(alg.actor.parameters())
     critic_params = list(alg.critic.parameters())
     schedule, rate = alg.schedule, alg.learning_rate
-    runner.warmup_rate = rate
+    runner.saved_rate = rate
     _regroup_optimizer(alg, [(actor_params, 0.0), (critic_params, lr)])
     alg.schedule = "fixed"
     alg.learning_rate = lr
@@ -197,7 +197,7 @@ def critic_warmup(
         if critic_lr is None:
             _regroup_optimizer(alg, [(actor_params + critic_params, rate)])
         else:
-            _regroup_optimizer(alg, [(actor_params, rate), (critic_params, critic_lr)])
+            split_critic_rate(runner, critic_lr)
     runner.current_learning_iteration += 1
 
 
@@ -220,7 +220,7 @@ def split_critic_rate(runner: OnPolicyRunner, critic_lr: float) -> None:
     group to one rate). The optimizer's state is kept; checkpoints store one group at the actor's
     rate (`SlungRunner.save`)."""
     alg = runner.alg
-    runner.warmup_rate = alg.learning_rate
+    runner.saved_rate = alg.learning_rate
     _regroup_optimizer(
         alg, [(list(alg.actor.parameters()), alg.learning_rate), (list(alg.critic.parameters()), critic_lr)]
     )
