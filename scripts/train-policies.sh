@@ -10,6 +10,41 @@ train() { "$here/scripts/train.sh" "$@"; }
 # `python -m MODULE ARGS…` in the training venv (train.sh has installed it by then).
 python_m() { PYTHONPATH="$here/python/train" "${SLUNG_VENV:-$HOME/.cache/slung/venv}/bin/python" -m "$@"; }
 common=(--envs 100 --seed 0 --threads 1)
+latest() {  # latest checkpoint of run $1, or nothing
+  local f
+  for f in "runs/$1"/model_*.pt "policies/checkpoints/$1"_model_*.pt; do if [[ -f "$f" ]]; then echo "${f##*model_} $f"; fi; done \
+    | sort -n | tail -n 1 | cut -d' ' -f2
+}
+step() { local f="${1##*model_}"; echo "${f%.pt}"; }
+# stage RUN LAST FROM ARGS…: train RUN up to iteration LAST, from its own latest checkpoint
+# or else from FROM: "scratch", a checkpoint to resume, or "init:CHECKPOINT" for a warm start
+# (--init-from; its iterations count from 0). Going on from the run's own checkpoint drops
+# --reset-std and --grow-obs, which belong to the stage's first start.
+stage() {
+  local run="$1" last="$2" from="$3" ck
+  shift 3
+  ck="$(latest "$run")"
+  if [[ -n "$ck" ]]; then
+    (( $(step "$ck") >= last )) && return 0
+    from="$ck"
+    local a=() i
+    for ((i = 1; i <= $#; i++)); do
+      case "${!i}" in
+        --reset-std) i=$((i + 1)) ;;
+        --grow-obs) ;;
+        *) a+=("${!i}") ;;
+      esac
+    done
+    set -- "${a[@]}"
+  fi
+  if [[ "$from" == scratch ]]; then
+    train --iterations $((last + 1)) "${common[@]}" --out "runs/$run" --save-interval 100 --no-export "$@"
+  elif [[ "$from" == init:* ]]; then
+    train --init-from "${from#init:}" --iterations $((last + 1)) "${common[@]}" --out "runs/$run" --save-interval 100 --no-export "$@"
+  else
+    train --resume "$from" --iterations $((last - $(step "$from"))) "${common[@]}" --out "runs/$run" --save-interval 100 --no-export "$@"
+  fi
+}
 [[ $# -gt 0 ]] || set -- hover1 hover3 race1 race3
 for what in "$@"; do
   case "$what" in
@@ -25,10 +60,15 @@ for what in "$@"; do
       # observation, optimizer kept); pick by evaluation (policies/README.md, docs/race.md).
       # Stage 2 originally ran before --resume restored the curriculum's step counter.
       d=(--demo docs/results/pointmass_race1_demo.json --demo-fraction 0.3)
-      train --task configs/race1_scratch_open.toml --iterations 600 "${common[@]}" --out runs/race1so-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
-      train --resume runs/race1so-a/model_599.pt --task configs/race1_cont.toml --iterations 2901 "${common[@]}" --out runs/race1so-a --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
-      train --resume runs/race1so-a/model_3500.pt --task configs/race1_cont_fine.toml --iterations 2100 "${common[@]}" --out runs/race1so-b --save-interval 100 --no-export --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      train --init-from runs/race1so-b/model_5600.pt --grow-obs --task configs/race1_cont2.toml --iterations 5001 "${common[@]}" --out runs/race1so-c --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
+      # Each stage goes on from its latest checkpoint in runs/ or policies/checkpoints/ (as
+      # race3-scratch below), and a stage whose successor has a checkpoint is skipped.
+      [[ -n "$(latest race1so-b)$(latest race1so-c)" ]] || {
+        stage race1so-a 599 scratch --task configs/race1_scratch_open.toml --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
+        stage race1so-a 3500 "$(latest race1so-a)" --task configs/race1_cont.toml --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
+      }
+      [[ -n "$(latest race1so-c)" ]] ||
+        stage race1so-b 5600 "$(latest race1so-a)" --task configs/race1_cont_fine.toml --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
+      stage race1so-c 5000 "init:$(latest race1so-b)" --grow-obs --task configs/race1_cont2.toml --max-std 1.0 --entropy-coef 0.0
       python_m slung_train.export runs/race1so-c/model_5000.pt --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
@@ -63,34 +103,6 @@ for what in "$@"; do
       # skipped once it has reached its last iteration (going on within a stage is not bit for bit
       # the uninterrupted run: the random streams start afresh at a resume).
       d=(--demo docs/results/pointmass_race3_demo.json --demo-fraction 0.3)
-      latest() {  # latest checkpoint of run $1, or nothing
-        local f
-        for f in "runs/$1"/model_*.pt "policies/checkpoints/$1"_model_*.pt; do [[ -f "$f" ]] && echo "${f##*model_} $f"; done \
-          | sort -n | tail -n 1 | cut -d' ' -f2
-      }
-      step() { local f="${1##*model_}"; echo "${f%.pt}"; }
-      # stage RUN LAST FROM ARGS…: train RUN up to iteration LAST, from its own latest checkpoint
-      # or else from FROM (a checkpoint, or "scratch").
-      stage() {
-        local run="$1" last="$2" from="$3" ck
-        shift 3
-        ck="$(latest "$run")"
-        if [[ -n "$ck" ]]; then
-          (( $(step "$ck") >= last )) && return 0
-          from="$ck"
-          # Going on within the stage: the action std is the checkpoint's, not reset again.
-          local a=() i
-          for ((i = 1; i <= $#; i++)); do
-            if [[ "${!i}" == --reset-std ]]; then i=$((i + 1)); else a+=("${!i}"); fi
-          done
-          set -- "${a[@]}"
-        fi
-        if [[ "$from" == scratch ]]; then
-          train --iterations $((last + 1)) "${common[@]}" --out "runs/$run" --save-interval 100 --no-export "$@"
-        else
-          train --resume "$from" --iterations $((last - $(step "$from"))) "${common[@]}" --out "runs/$run" --save-interval 100 --no-export "$@"
-        fi
-      }
       # (A stage whose successor has a checkpoint already is not needed.)
       [[ -n "$(latest race3sdc-a)$(latest race3sdc-b)" ]] ||
         stage race3sd-a 1500 scratch --task crates/tasks/configs/race3.toml --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
