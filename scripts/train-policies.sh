@@ -16,6 +16,14 @@ latest() {  # latest checkpoint of run $1, or nothing
     | sort -n | tail -n 1 | cut -d' ' -f2
 }
 step() { local f="${1##*model_}"; echo "${f%.pt}"; }
+at() {  # checkpoint $2 of run $1 in runs/ or policies/checkpoints/
+  local f
+  for f in "runs/$1/model_$2.pt" "policies/checkpoints/$1_model_$2.pt"; do
+    if [[ -f "$f" ]]; then echo "$f"; return 0; fi
+  done
+  echo "no checkpoint $2 of run $1" >&2
+  return 1
+}
 # stage RUN LAST FROM ARGS…: train RUN up to iteration LAST, from its own latest checkpoint
 # or else from FROM: "scratch", a checkpoint to resume, or "init:CHECKPOINT" for a warm start
 # (--init-from; its iterations count from 0). Going on from the run's own checkpoint drops
@@ -58,7 +66,8 @@ for what in "$@"; do
       # with distributed init + curriculum and action noise std ≤ 1; then a low-noise fine-tune
       # with the training gate margin; then a warm start observing the next two gates (grown
       # observation, optimizer kept); pick by evaluation (policies/README.md, docs/race.md).
-      # Stage 2 originally ran before --resume restored the curriculum's step counter.
+      # This is the replay of session 12 (docs/race.md, "The replayed route onward"), which made
+      # the shipped race1: bit for bit with these settings.
       d=(--demo docs/results/pointmass_race1_demo.json --demo-fraction 0.3)
       # Each stage goes on from its latest checkpoint in runs/ or policies/checkpoints/ (as
       # race3-scratch below), and a stage whose successor has a checkpoint is skipped.
@@ -68,8 +77,8 @@ for what in "$@"; do
       }
       [[ -n "$(latest race1so-c)" ]] ||
         stage race1so-b 5600 "$(latest race1so-a)" --task configs/race1_cont_fine.toml --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      stage race1so-c 5000 "init:$(latest race1so-b)" --grow-obs --task configs/race1_cont2.toml --max-std 1.0 --entropy-coef 0.0
-      python_m slung_train.export runs/race1so-c/model_5000.pt --out policies/race1.onnx ;;
+      stage race1so-c 2900 "init:$(latest race1so-b)" --grow-obs --task configs/race1_cont2.toml --max-std 1.0 --entropy-coef 0.0
+      python_m slung_train.export "$(at race1so-c 2900)" --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last four with the progress
@@ -109,7 +118,13 @@ for what in "$@"; do
       [[ -n "$(latest race3sdc-b)" ]] ||
         stage race3sdc-a 3500 "$(latest race3sd-a)" --task configs/race3_cont.toml --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
       stage race3sdc-b 10100 "$(latest race3sdc-a)" --task configs/race3_cont_fine.toml --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      stage race3sdc-d 12400 "$(latest race3sdc-b)" --task configs/race3_cont_fine.toml --reset-std 0.1 --max-std 0.15 --entropy-coef 0.0 ;;
+      [[ -n "$(latest race3sdg-a)$(latest race3sdg-m05)" ]] ||
+        stage race3sdc-d 12400 "$(latest race3sdc-b)" --task configs/race3_cont_fine.toml --reset-std 0.1 --max-std 0.15 --entropy-coef 0.0
+      # Then (docs/race.md, "The replayed route onward"): two gates in view from 11000, and the
+      # 0.05 m training margin from 2500 of that.
+      [[ -n "$(latest race3sdg-m05)" ]] ||
+        stage race3sdg-a 2500 "init:$(at race3sdc-d 11000)" --grow-obs --task configs/race3_cont2.toml --max-std 0.15 --entropy-coef 0.0
+      stage race3sdg-m05 8500 "$(at race3sdg-a 2500)" --task configs/race3_cont2_m05.toml --max-std 0.15 --entropy-coef 0.0 ;;
     *) echo "unknown policy $what (hover1, hover3, race1, race3, race3-scratch)" >&2; exit 2 ;;
   esac
 done
