@@ -124,7 +124,7 @@ for what in "$@"; do
       # 0.05 m training margin from 2500 of that.
       [[ -n "$(latest race3sdg-m05)" ]] ||
         stage race3sdg-a 2500 "init:$(at race3sdc-d 11000)" --grow-obs --task configs/race3_cont2.toml --max-std 0.15 --entropy-coef 0.0
-      stage race3sdg-m05 8500 "$(at race3sdg-a 2500)" --task configs/race3_cont2_m05.toml --max-std 0.15 --entropy-coef 0.0 ;;
+      stage race3sdg-m05 9100 "$(at race3sdg-a 2500)" --task configs/race3_cont2_m05.toml --max-std 0.15 --entropy-coef 0.0 ;;
     *) echo "unknown policy $what (hover1, hover3, race1, race3, race3-scratch)" >&2; exit 2 ;;
   esac
 done
