@@ -217,6 +217,30 @@ def test_std_bound_and_reset(run, tmp_path):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "z"), "--gamma", "1.5"])
     with pytest.raises(SystemExit, match="--max-std must be positive"):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "y"), "--max-std", "0"])
+    with pytest.raises(SystemExit, match="must be below --max-std"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "w"), "--min-std", "0.1", "--max-std", "0.1"])
+
+
+def test_std_floor_holds_and_is_kept_on_resume(run, tmp_path):
+    """--min-std floors the noise the actor samples with, even where the learnt std is below it, and a
+    resume without the flag keeps the checkpoint's floor."""
+    ckpt = run["out"] / "model_1.pt"
+    out = tmp_path / "floor"
+    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
+                      "--steps-per-env", "16", "--threads", "1", "--no-export", "--reset-std", "0.01",
+                      "--min-std", "0.04", "--max-std", "0.08"])
+    saved = torch.load(out / "model_2.pt", weights_only=False)
+    assert saved["infos"]["slung"]["train_cfg"]["actor"]["distribution_cfg"]["std_range"] == [0.04, 0.08]
+    actor, _ = slung_export.load_checkpoint(out / "model_2.pt")
+    assert actor.distribution.std_range == [0.04, 0.08]
+    assert torch.all(actor.distribution.std_param < 0.04), "the reset put the learnt std below the floor"
+    actor.distribution.update(torch.zeros(1, actor.distribution.std_param.numel()))
+    assert torch.allclose(actor.distribution._distribution.stddev, torch.tensor(0.04)), "sampled below the floor"
+    again = tmp_path / "floor2"
+    slung_train.main(["--resume", str(out / "model_2.pt"), "--iterations", "1", "--out", str(again), "--envs", "8",
+                      "--steps-per-env", "16", "--threads", "1", "--no-export"])
+    kept = torch.load(again / "model_3.pt", weights_only=False)
+    assert kept["infos"]["slung"]["train_cfg"]["actor"]["distribution_cfg"]["std_range"] == [0.04, 0.08]
 
 
 def test_fixed_schedule_keeps_the_given_rate_on_resume(run, tmp_path):

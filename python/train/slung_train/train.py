@@ -376,6 +376,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "and the training policy turns into random bang-bang control",
     )
     p.add_argument(
+        "--min-std",
+        type=float,
+        default=None,
+        help="lower bound on the action noise std (also applied on --resume/--init-from). Without an "
+        "entropy bonus the learnt std can shrink toward 0; every update then moves the policy by a large "
+        "KL, the adaptive rate sits at its floor, and PPO breaks down (race1sz-a in docs/race.md)",
+    )
+    p.add_argument(
         "--reset-std",
         type=float,
         default=None,
@@ -447,6 +455,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise SystemExit("--schedule fixed needs --lr (the rate to keep)")
     if args.max_std is not None and not args.max_std > 0:
         raise SystemExit(f"--max-std must be positive, got {args.max_std}")
+    if args.min_std is not None and not args.min_std > 0:
+        raise SystemExit(f"--min-std must be positive, got {args.min_std}")
+    if args.min_std is not None and args.max_std is not None and not args.min_std < args.max_std:
+        raise SystemExit(f"--min-std ({args.min_std}) must be below --max-std ({args.max_std})")
     if args.reset_std is not None:
         if not args.reset_std > 0:
             raise SystemExit(f"--reset-std must be positive, got {args.reset_std}")
@@ -551,9 +563,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         # The network shapes must be the checkpoint's.
         train_cfg["actor"] = resume_infos["train_cfg"]["actor"]
         train_cfg["critic"] = resume_infos["train_cfg"]["critic"]
-    if args.max_std is not None:
+    if args.max_std is not None or args.min_std is not None:
+        # The bounds not given are kept (a resumed run keeps its own; rsl-rl's default otherwise).
         train_cfg["actor"] = copy.deepcopy(train_cfg["actor"])
-        train_cfg["actor"]["distribution_cfg"]["std_range"] = [1e-6, float(args.max_std)]
+        dist = train_cfg["actor"]["distribution_cfg"]
+        lo, hi = dist.get("std_range", [1e-6, 1e6])
+        lo = float(args.min_std) if args.min_std is not None else float(lo)
+        hi = float(args.max_std) if args.max_std is not None else hi
+        if not lo < hi:
+            raise SystemExit(f"--min-std {lo} must be below the std bound {hi}")
+        dist["std_range"] = [lo, hi]
     if (out / "task.toml").resolve() != Path(task).resolve():
         _atomic_write_text(out / "task.toml", env.task_spec)
     _atomic_write_text(out / "train_cfg.json", json.dumps(train_cfg, indent=2) + "\n")
