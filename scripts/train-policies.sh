@@ -66,8 +66,8 @@ for what in "$@"; do
       # with distributed init + curriculum and action noise std ≤ 1; then a low-noise fine-tune
       # with the training gate margin; then a warm start observing the next two gates (grown
       # observation, optimizer kept); pick by evaluation (policies/README.md, docs/race.md).
-      # This is the replay of session 12 (docs/race.md, "The replayed route onward"), which made
-      # the shipped race1: bit for bit with these settings.
+      # Stages 1-4 are the replay of session 12 (docs/race.md, "The replayed route onward"), bit
+      # for bit with these settings; then the 0.05 m and no training margin, which made the shipped race1.
       d=(--demo docs/results/pointmass_race1_demo.json --demo-fraction 0.3)
       # Each stage goes on from its latest checkpoint in runs/ or policies/checkpoints/ (as
       # race3-scratch below), and a stage whose successor has a checkpoint is skipped.
@@ -75,10 +75,17 @@ for what in "$@"; do
         stage race1so-a 599 scratch --task configs/race1_scratch_open.toml --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
         stage race1so-a 3500 "$(latest race1so-a)" --task configs/race1_cont.toml --max-std 1.0 --entropy-coef 0.005 "${d[@]}"
       }
-      [[ -n "$(latest race1so-c)" ]] ||
+      [[ -n "$(latest race1so-c)$(latest race1sm-a)$(latest race1sz-r)" ]] ||
         stage race1so-b 5600 "$(latest race1so-a)" --task configs/race1_cont_fine.toml --reset-std 0.3 --max-std 1.0 --entropy-coef 0.0
-      stage race1so-c 2900 "init:$(latest race1so-b)" --grow-obs --task configs/race1_cont2.toml --max-std 1.0 --entropy-coef 0.0
-      python_m slung_train.export "$(at race1so-c 2900)" --out policies/race1.onnx ;;
+      [[ -n "$(latest race1sm-a)$(latest race1sz-r)" ]] || {
+        stage race1so-c 3100 "init:$(latest race1so-b)" --grow-obs --task configs/race1_cont2.toml --max-std 1.0 --entropy-coef 0.0
+        stage race1so-c 3900 "$(latest race1so-c)" --task configs/race1_cont2.toml --max-std 1.0 --entropy-coef 0.0
+      }
+      # Then the training gate margin: 0.05 m, then none (session 13, docs/race.md "No training margin").
+      [[ -n "$(latest race1sz-r)" ]] ||
+        stage race1sm-a 4200 "$(at race1so-c 3900)" --task configs/race1_cont2_m05.toml --max-std 1.0 --entropy-coef 0.0
+      stage race1sz-r 4840 "$(at race1sm-a 4200)" --task configs/race1_cont2_m00.toml --max-std 1.0 --entropy-coef 0.0 --save-interval 20
+      python_m slung_train.export "$(at race1sz-r 4840)" --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last four with the progress
