@@ -81,11 +81,16 @@ for what in "$@"; do
         stage race1so-c 3100 "init:$(latest race1so-b)" --grow-obs --task configs/race1_cont2.toml --max-std 1.0 --entropy-coef 0.0
         stage race1so-c 3900 "$(latest race1so-c)" --task configs/race1_cont2.toml --max-std 1.0 --entropy-coef 0.0
       }
-      # Then the training gate margin: 0.05 m, then none (session 13, docs/race.md "No training margin").
+      # Then the training gate margin: 0.05 m, then none, then none with a floor on the action
+      # noise (session 13, docs/race.md "No training margin").
       [[ -n "$(latest race1sz-r)" ]] ||
         stage race1sm-a 4200 "$(at race1so-c 3900)" --task configs/race1_cont2_m05.toml --max-std 1.0 --entropy-coef 0.0
-      stage race1sz-r 4840 "$(at race1sm-a 4200)" --task configs/race1_cont2_m00.toml --max-std 1.0 --entropy-coef 0.0 --save-interval 20
-      python_m slung_train.export "$(at race1sz-r 4840)" --out policies/race1.onnx ;;
+      [[ -n "$(latest race1sz-f)" ]] ||
+        stage race1sz-r 4840 "$(at race1sm-a 4200)" --task configs/race1_cont2_m00.toml --max-std 1.0 --entropy-coef 0.0 --save-interval 20
+      # Going on with the action std floored at 0.02 (it had fallen to 0.02 by 4840) and fresh
+      # random streams (seed 3).
+      stage race1sz-f 5260 "$(at race1sz-r 4840)" --task configs/race1_cont2_m00.toml --seed 3 --min-std 0.02 --max-std 1.0 --entropy-coef 0.0 --save-interval 20
+      python_m slung_train.export "$(at race1sz-f 5260)" --out policies/race1.onnx ;;
     race3)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last four with the progress
