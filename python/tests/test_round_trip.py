@@ -3,6 +3,7 @@ the Rust runtime; resume from a checkpoint; export a checkpoint alone."""
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -213,6 +214,20 @@ def test_std_bound_and_reset(run, tmp_path):
     assert actor.distribution.std_range[1] == 0.08
     with pytest.raises(SystemExit, match="--reset-std needs"):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "x"), "--reset-std", "0.1"])
+    # One value per action dimension (hover1: roll, pitch, yaw rate, thrust), set before training.
+    per_dim = tmp_path / "std_per_dim"
+    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(per_dim), "--envs", "8",
+                      "--steps-per-env", "16", "--threads", "1", "--no-export", "--reset-std", "0.02,0.04,0.06,0.3",
+                      "--schedule", "fixed", "--lr", "1e-9"])
+    std = torch.load(per_dim / "model_2.pt", weights_only=False)["actor_state_dict"]["distribution.std_param"]
+    assert torch.allclose(std, torch.tensor([0.02, 0.04, 0.06, 0.3]), atol=1e-4), std
+    with pytest.raises(SystemExit, match="--reset-std has 2 values; the policy has 4 action dimensions"):
+        slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(tmp_path / "v"), "--envs", "8",
+                          "--threads", "1", "--no-export", "--reset-std", "0.1,0.2"])
+    assert slung_train.parse_std("0.1,0.2") == [0.1, 0.2]
+    for bad in ("0.1,x", "0.1,-1", "nan", ""):
+        with pytest.raises(argparse.ArgumentTypeError, match="entry"):
+            slung_train.parse_std(bad)
     with pytest.raises(SystemExit, match="--gamma must be in"):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "z"), "--gamma", "1.5"])
     with pytest.raises(SystemExit, match="--max-std must be positive"):
@@ -403,8 +418,13 @@ def test_onnx_import_gives_back_the_exported_actor(run, tmp_path):
     onnx.save(bad, str(tmp_path / "bare.onnx"))
     with pytest.raises(ValueError, match="metadata 'slung.task' missing"):
         onnx_import.checkpoint_from_onnx(tmp_path / "bare.onnx", std=0.1)
-    with pytest.raises(ValueError, match="std must be positive"):
+    with pytest.raises(ValueError, match="std must be finite and positive"):
         onnx_import.checkpoint_from_onnx(run["onnx"], std=0.0)
+    # An exported file does not store the std: it can be given per action dimension.
+    per_dim = onnx_import.checkpoint_from_onnx(run["onnx"], std=[0.01, 0.02, 0.03, 0.04])
+    assert torch.allclose(per_dim["actor_state_dict"]["distribution.std_param"], torch.tensor([0.01, 0.02, 0.03, 0.04]))
+    with pytest.raises(ValueError, match="2 action std values for a policy with 4 action dimensions"):
+        onnx_import.checkpoint_from_onnx(run["onnx"], std=[0.1, 0.2])
 
 
 def test_init_from_onnx_trains_the_critic_first(run, tmp_path):
@@ -465,3 +485,30 @@ def test_critic_lr_trains_the_critic_at_its_own_rate(run, tmp_path):
     assert float((again["critic_state_dict"]["mlp.0.weight"] - c3).abs().max()) > 1e-4
     with pytest.raises(SystemExit, match="--critic-lr needs --schedule fixed"):
         slung_train.main([*ARGS, "--iterations", "2", "--critic-lr", "1e-3", "--out", str(tmp_path / "z")])
+
+
+def test_anchor_keeps_the_actor_near_its_start(run, tmp_path):
+    """--anchor-coef adds a KL pull toward the policy the run starts from: the same fine-tune
+    (same seed, so the same rollouts until the policies differ) moves the actor's mean less with
+    it, and a negative or a start-less anchor is refused."""
+    ckpt = run["out"] / "model_1.pt"
+    obs = observations()[:-4]  # the rollout's kind of observations: the anchor is fitted on those
+    start = torch_actions(ckpt, obs)
+    drift = {}
+    for coef in ("0", "100"):
+        out = tmp_path / f"anchor{coef}"
+        slung_train.main(["--resume", str(ckpt), "--iterations", "3", "--out", str(out), "--envs", "8",
+                          "--steps-per-env", "16", "--seed", "0", "--threads", "1", "--no-export",
+                          "--schedule", "fixed", "--lr", "3e-3", "--anchor-coef", coef])
+        drift[coef] = float(np.sqrt(np.mean((torch_actions(out / "model_4.pt", obs) - start) ** 2)))
+    assert drift["0"] > 0.0
+    assert drift["100"] < 0.5 * drift["0"], drift
+    # After a critic warm-up the start is the warmed-up actor, which has run a forward pass.
+    summary = slung_train.main(["--init-from", str(run["onnx"]), "--iterations", "2", "--critic-warmup", "1",
+                                "--out", str(tmp_path / "anchor_onnx"), "--envs", "8", "--steps-per-env", "16",
+                                "--threads", "1", "--no-export", "--reset-std", "0.2", "--anchor-coef", "1"])
+    assert summary["total_iterations"] == 2 and Path(summary["checkpoint"]).is_file()
+    with pytest.raises(SystemExit, match="--anchor-coef must be finite and at least 0"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "a"), "--anchor-coef", "-1"])
+    with pytest.raises(SystemExit, match="--anchor-coef needs --resume or --init-from"):
+        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "b"), "--anchor-coef", "1"])

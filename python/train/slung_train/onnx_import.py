@@ -23,7 +23,9 @@ anything else is refused with a `ValueError` naming what differs.
 
 from __future__ import annotations
 
+import math
 import os
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -130,15 +132,19 @@ def model_cfgs(hidden: list[int], activation: str, std: float) -> dict[str, dict
     return {"actor": actor, "critic": critic}
 
 
-def checkpoint_from_onnx(path: str | os.PathLike, std: float, seed: int = 0) -> dict[str, Any]:
+def checkpoint_from_onnx(path: str | os.PathLike, std: float | Sequence[float], seed: int = 0) -> dict[str, Any]:
     """A `slung_train` checkpoint dict (as `torch.save` would store it; no optimizer state, iteration
-    0) whose actor computes exactly what the ONNX policy does, with action std `std`, and whose
-    critic is freshly initialized (seeded with `seed`) with the actor's normalizer statistics."""
-    if not std > 0:
-        raise ValueError(f"action std must be positive, got {std}")
+    0) whose actor computes exactly what the ONNX policy does, with action std `std` (one value for
+    every action dimension, or one per dimension: an exported file does not store the std), and
+    whose critic is freshly initialized (seeded with `seed`) with the actor's normalizer statistics."""
+    stds = [float(std)] if np.isscalar(std) else [float(v) for v in std]
+    if not stds or not all(math.isfinite(v) and v > 0 for v in stds):
+        raise ValueError(f"action std must be finite and positive, got {std}")
     pol = read_policy(path)
+    if len(stds) not in (1, pol["act_dim"]):
+        raise ValueError(f"{len(stds)} action std values for a policy with {pol['act_dim']} action dimensions")
     hidden = [int(w.shape[0]) for w, _ in pol["layers"][:-1]]
-    cfgs = model_cfgs(hidden, pol["activation"], std)
+    cfgs = model_cfgs(hidden, pol["activation"], stds[0])
     torch.manual_seed(seed)
     actor = build_actor(pol["obs_dim"], pol["act_dim"], cfgs["actor"])
     critic = build_actor(pol["obs_dim"], 1, {**cfgs["critic"]})
@@ -161,7 +167,8 @@ def checkpoint_from_onnx(path: str | os.PathLike, std: float, seed: int = 0) -> 
     for k in sd:
         if k.startswith("distribution."):
             name = k.rsplit(".", 1)[1]
-            sd[k] = torch.full_like(sd[k], float(np.log(std)) if "log" in name else float(std))
+            values = torch.tensor(stds, dtype=sd[k].dtype).expand(sd[k].shape)
+            sd[k] = torch.log(values).clone() if "log" in name else values.clone()
     actor.load_state_dict(sd)
     critic.load_state_dict(csd)
     infos = {

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import math
 import os
 import shlex
 import statistics
@@ -117,6 +118,8 @@ class SlungRunner(OnPolicyRunner):
         #: (the actor's and the critic's: a critic warm-up, `critic_warmup`, or `--critic-lr`,
         #: `split_critic_rate`): the actor's rate of the run.
         self.saved_rate = 0.0
+        #: The last mini-batch's KL to the start policy under `--anchor-coef` (`anchor_to_start`).
+        self.anchor_kl: float | None = None
         log = self.logger.log
 
         def timed_log(*a: Any, **kw: Any) -> None:
@@ -124,6 +127,8 @@ class SlungRunner(OnPolicyRunner):
             self.learn_time += kw["learn_time"]
             self.iterations_run += 1
             log(*a, **kw)
+            if self.anchor_kl is not None:
+                print(f"{'Anchor KL (last mini-batch):':>40} {self.anchor_kl:.4f}")
 
         self.logger.log = timed_log  # type: ignore[method-assign]
 
@@ -156,14 +161,33 @@ def _set_learning_rate(runner: OnPolicyRunner, lr: float) -> None:
         group["lr"] = lr
 
 
-def _set_action_std(runner: OnPolicyRunner, std: float) -> None:
-    """Sets the actor's Gaussian action std (every action dimension) to `std`."""
+def parse_std(text: str) -> list[float]:
+    """Parses an action std given on the command line: one value for every action dimension
+    (``0.05``) or one per dimension, comma-separated, in the action's order (``0.05,0.05,0.05,0.005``;
+    per quad: roll, pitch, yaw rate, collective thrust). Raises ``argparse.ArgumentTypeError``
+    naming the bad entry unless every value is finite and positive."""
+    values = []
+    for i, part in enumerate(text.split(",")):
+        try:
+            v = float(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"entry {i} ({part!r}) is not a number") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"entry {i} ({part!r}) must be finite and positive")
+        values.append(v)
+    return values
+
+
+def _set_action_std(runner: OnPolicyRunner, std: list[float]) -> None:
+    """Sets the actor's Gaussian action std to `std`: one value for every action dimension, or
+    one per dimension. Exits naming the sizes if `std` has another length."""
     dist = runner.alg.actor.distribution
+    param = dist.std_param if hasattr(dist, "std_param") else dist.log_std_param
+    if len(std) not in (1, param.numel()):
+        raise SystemExit(f"--reset-std has {len(std)} values; the policy has {param.numel()} action dimensions")
+    values = torch.tensor(std, dtype=param.dtype).expand(param.shape)
     with torch.no_grad():
-        if hasattr(dist, "std_param"):
-            dist.std_param.fill_(std)
-        else:
-            dist.log_std_param.fill_(float(np.log(std)))
+        param.copy_(values if hasattr(dist, "std_param") else torch.log(values))
 
 
 def critic_warmup(
@@ -199,6 +223,46 @@ def critic_warmup(
         else:
             split_critic_rate(runner, critic_lr)
     runner.current_learning_iteration += 1
+
+
+def anchor_to_start(runner: OnPolicyRunner, coef: float, sample: int = 2048) -> None:
+    """Keeps the actor near the policy it starts from (`--anchor-coef`): before every optimizer
+    step, adds the gradient of ``coef * KL(pi_start || pi)`` averaged over `sample` observations
+    drawn from the current rollout, where ``pi_start`` is a frozen copy of the actor (network and
+    observation normalizer) as it is now.
+
+    With the actor's action std fixed by the fine-tune, the KL between the two Gaussians is
+    ``0.5 * sum(((mu - mu_start) / std)**2)`` per observation (actions in the normalized command
+    units of the task, std likewise): a restoring force on the mean that PPO's per-update trust
+    region (clip, desired KL) does not give, since that bounds each update and not their sum. The
+    wrapper sits on the optimizer instance; checkpoints store its state as before."""
+    alg = runner.alg
+    with torch.no_grad():
+        # A forward pass without autograd, so that the distribution the actor keeps from its last
+        # pass holds no graph (deepcopy refuses tensors that are not graph leaves).
+        alg.actor(alg.storage.observations[0], stochastic_output=True)
+    start = copy.deepcopy(alg.actor).eval()
+    for p in start.parameters():
+        p.requires_grad_(False)
+    optimizer = alg.optimizer
+    step = optimizer.step
+    dist = alg.actor.distribution
+    runner.anchor_kl = float("nan")  # printed with every iteration's log from now on
+
+    def anchored_step(*args: Any, **kwargs: Any) -> Any:
+        obs = alg.storage.observations.flatten(0, 1)
+        idx = torch.randint(0, int(obs.batch_size[0]), (min(sample, int(obs.batch_size[0])),))
+        batch = obs[idx]
+        with torch.no_grad():
+            mu_start = start(batch)
+            std = dist.std_param.clamp(*dist.std_range) if hasattr(dist, "std_param") else dist.log_std_param.exp()
+        mu = alg.actor(batch)
+        kl = 0.5 * (((mu - mu_start) / std.detach()) ** 2).sum(-1).mean()
+        (coef * kl).backward()
+        runner.anchor_kl = float(kl.detach())
+        return step(*args, **kwargs)
+
+    optimizer.step = anchored_step
 
 
 def _regroup_optimizer(alg: Any, groups: list[tuple[list, float]]) -> None:
@@ -332,6 +396,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "fixed). A fine-tune at a small --lr otherwise leaves a fresh or mis-fitted critic where it is",
     )
     p.add_argument(
+        "--anchor-coef",
+        type=float,
+        default=0.0,
+        metavar="C",
+        help="fine-tune on a leash: add C x KL(start policy || policy) to the loss, the start policy being the "
+        "actor this run starts from (after --critic-warmup). 0 (default) trains as rsl-rl does",
+    )
+    p.add_argument(
         "--grow-obs",
         action="store_true",
         help="with --init-from: the task's observation extends the checkpoint's (same first entries, more "
@@ -385,9 +457,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     p.add_argument(
         "--reset-std",
-        type=float,
+        type=parse_std,
         default=None,
-        help="after loading --resume/--init-from, set the action noise std to this value",
+        metavar="STD[,STD...]",
+        help="after loading --resume/--init-from, set the action noise std to this value, or to one "
+        "value per action dimension (comma-separated, in the action's order)",
     )
     p.add_argument(
         "--demo",
@@ -427,6 +501,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.grow_obs and not args.init_from:
         raise SystemExit("--grow-obs needs --init-from")
     init_onnx = bool(args.init_from) and str(args.init_from).lower().endswith(".onnx")
+    if not (math.isfinite(args.anchor_coef) and args.anchor_coef >= 0):
+        raise SystemExit(f"--anchor-coef must be finite and at least 0, got {args.anchor_coef}")
+    if args.anchor_coef > 0 and not (args.resume or args.init_from):
+        raise SystemExit("--anchor-coef needs --resume or --init-from (a policy to stay near)")
     if args.critic_warmup is None:
         args.critic_warmup = 100 if init_onnx else 0
     if args.critic_warmup < 0:
@@ -460,8 +538,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.min_std is not None and args.max_std is not None and not args.min_std < args.max_std:
         raise SystemExit(f"--min-std ({args.min_std}) must be below --max-std ({args.max_std})")
     if args.reset_std is not None:
-        if not args.reset_std > 0:
-            raise SystemExit(f"--reset-std must be positive, got {args.reset_std}")
         if not (args.resume or args.init_from):
             raise SystemExit("--reset-std needs --resume or --init-from (use --init-std for a fresh run)")
     init_infos = None
@@ -471,7 +547,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         from slung_train.onnx_import import checkpoint_from_onnx
 
         try:
-            init_dict = checkpoint_from_onnx(args.init_from, std=args.reset_std or args.init_std, seed=args.seed)
+            init_dict = checkpoint_from_onnx(args.init_from, std=args.reset_std or [args.init_std], seed=args.seed)
         except (ValueError, OSError) as e:
             raise SystemExit(f"--init-from {args.init_from}: {e}") from None
         init_infos = init_dict["infos"][INFOS_KEY]
@@ -626,6 +702,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         random_ep_len = False
     elif args.critic_lr is not None:
         split_critic_rate(runner, args.critic_lr)
+    if args.anchor_coef > 0:
+        print(f"anchor: {args.anchor_coef} x KL to the policy at iteration {runner.current_learning_iteration}")
+        anchor_to_start(runner, args.anchor_coef)
     runner.learn(num_learning_iterations=main_iterations, init_at_random_ep_len=random_ep_len)
     wall = time.perf_counter() - wall0
 
