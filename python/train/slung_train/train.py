@@ -234,7 +234,8 @@ def anchor_to_start(runner: OnPolicyRunner, coef: float, sample: int = 2048) -> 
     With the actor's action std fixed by the fine-tune, the KL between the two Gaussians is
     ``0.5 * sum(((mu - mu_start) / std)**2)`` per observation (actions in the normalized command
     units of the task, std likewise): a restoring force on the mean that PPO's per-update trust
-    region (clip, desired KL) does not give, since that bounds each update and not their sum. The
+    region (clip, desired KL) does not give, since that bounds each update and not their sum. Its
+    gradient is added after rsl-rl has clipped the PPO gradient's norm, so it is not clipped. The
     wrapper sits on the optimizer instance; checkpoints store its state as before."""
     alg = runner.alg
     with torch.no_grad():
