@@ -54,6 +54,13 @@ def torch_actions(checkpoint: Path, obs: np.ndarray) -> np.ndarray:
         return actor(td).numpy()
 
 
+def resume(ckpt: Path, out: Path, *extra: str, iterations: int = 1) -> dict:
+    """`slung_train.main` resuming `ckpt` into `out` for `iterations` on the tests' small batch
+    (8 envs × 16 steps, one thread), with `extra` arguments; returns the run's summary."""
+    return slung_train.main(["--resume", str(ckpt), "--iterations", str(iterations), "--out", str(out),
+                             "--envs", "8", "--steps-per-env", "16", "--threads", "1", *extra])
+
+
 def test_training_outputs(run):
     out, summary = run["out"], run["summary"]
     assert summary["iterations"] == 2 and summary["total_iterations"] == 2
@@ -139,8 +146,7 @@ def test_export_checkpoint_alone(run, tmp_path):
 def test_resume(run, tmp_path):
     ckpt = run["out"] / "model_1.pt"
     out = tmp_path / "resumed"
-    summary = slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
-                                "--steps-per-env", "16", "--threads", "1", "--no-random-ep-len"])
+    summary = resume(ckpt, out, "--no-random-ep-len")
     assert summary["first_iteration"] == 2 and summary["iterations"] == 1 and summary["total_iterations"] == 3
     assert (out / "model_2.pt").is_file()
     saved = torch.load(out / "model_2.pt", weights_only=False)
@@ -163,8 +169,7 @@ def test_resume_of_an_older_checkpoint_restores_the_step_counter(run, tmp_path):
     del old["infos"]["slung"]["env_steps_taken"]
     ckpt = tmp_path / "model_1.pt"
     torch.save(old, ckpt)
-    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(tmp_path / "r"), "--envs", "8",
-                      "--steps-per-env", "16", "--threads", "1", "--no-random-ep-len", "--no-export"])
+    resume(ckpt, tmp_path / "r", "--no-random-ep-len", "--no-export")
     saved = torch.load(tmp_path / "r" / "model_2.pt", weights_only=False)
     assert saved["infos"]["slung"]["env_steps_taken"] == 48
 
@@ -199,9 +204,7 @@ def test_std_bound_and_reset(run, tmp_path):
     """--reset-std sets the loaded actor's noise; --max-std bounds it, also on resume."""
     ckpt = run["out"] / "model_1.pt"
     out = tmp_path / "std"
-    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
-                      "--steps-per-env", "16", "--threads", "1", "--no-export", "--reset-std", "0.05",
-                      "--max-std", "0.08", "--gamma", "0.995"])
+    resume(ckpt, out, "--no-export", "--reset-std", "0.05", "--max-std", "0.08", "--gamma", "0.995")
     saved = torch.load(out / "model_2.pt", weights_only=False)
     std = saved["actor_state_dict"]["distribution.std_param"]
     before = torch.load(ckpt, weights_only=False)["actor_state_dict"]["distribution.std_param"]
@@ -216,14 +219,11 @@ def test_std_bound_and_reset(run, tmp_path):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "x"), "--reset-std", "0.1"])
     # One value per action dimension (hover1: roll, pitch, yaw rate, thrust), set before training.
     per_dim = tmp_path / "std_per_dim"
-    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(per_dim), "--envs", "8",
-                      "--steps-per-env", "16", "--threads", "1", "--no-export", "--reset-std", "0.02,0.04,0.06,0.3",
-                      "--schedule", "fixed", "--lr", "1e-9"])
+    resume(ckpt, per_dim, "--no-export", "--reset-std", "0.02,0.04,0.06,0.3", "--schedule", "fixed", "--lr", "1e-9")
     std = torch.load(per_dim / "model_2.pt", weights_only=False)["actor_state_dict"]["distribution.std_param"]
     assert torch.allclose(std, torch.tensor([0.02, 0.04, 0.06, 0.3]), atol=1e-4), std
     with pytest.raises(SystemExit, match="--reset-std has 2 values; the policy has 4 action dimensions"):
-        slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(tmp_path / "v"), "--envs", "8",
-                          "--threads", "1", "--no-export", "--reset-std", "0.1,0.2"])
+        resume(ckpt, tmp_path / "v", "--no-export", "--reset-std", "0.1,0.2")
     assert slung_train.parse_std("0.1,0.2") == [0.1, 0.2]
     for bad in ("0.1,x", "0.1,-1", "nan", ""):
         with pytest.raises(argparse.ArgumentTypeError, match="entry"):
@@ -241,9 +241,7 @@ def test_std_floor_holds_and_is_kept_on_resume(run, tmp_path):
     resume without the flag keeps the checkpoint's floor."""
     ckpt = run["out"] / "model_1.pt"
     out = tmp_path / "floor"
-    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
-                      "--steps-per-env", "16", "--threads", "1", "--no-export", "--reset-std", "0.01",
-                      "--min-std", "0.04", "--max-std", "0.08"])
+    resume(ckpt, out, "--no-export", "--reset-std", "0.01", "--min-std", "0.04", "--max-std", "0.08")
     saved = torch.load(out / "model_2.pt", weights_only=False)
     assert saved["infos"]["slung"]["train_cfg"]["actor"]["distribution_cfg"]["std_range"] == [0.04, 0.08]
     actor, _ = slung_export.load_checkpoint(out / "model_2.pt")
@@ -252,8 +250,7 @@ def test_std_floor_holds_and_is_kept_on_resume(run, tmp_path):
     actor.distribution.update(torch.zeros(1, actor.distribution.std_param.numel()))
     assert torch.allclose(actor.distribution._distribution.stddev, torch.tensor(0.04)), "sampled below the floor"
     again = tmp_path / "floor2"
-    slung_train.main(["--resume", str(out / "model_2.pt"), "--iterations", "1", "--out", str(again), "--envs", "8",
-                      "--steps-per-env", "16", "--threads", "1", "--no-export"])
+    resume(out / "model_2.pt", again, "--no-export")
     kept = torch.load(again / "model_3.pt", weights_only=False)
     assert kept["infos"]["slung"]["train_cfg"]["actor"]["distribution_cfg"]["std_range"] == [0.04, 0.08]
 
@@ -264,9 +261,7 @@ def test_fixed_schedule_keeps_the_given_rate_on_resume(run, tmp_path):
     ckpt = run["out"] / "model_1.pt"
     loaded = torch.load(ckpt, weights_only=False)["optimizer_state_dict"]["param_groups"][0]["lr"]
     out = tmp_path / "fixed"
-    summary = slung_train.main(["--resume", str(ckpt), "--iterations", "2", "--out", str(out), "--envs", "8",
-                                "--steps-per-env", "16", "--threads", "1", "--no-export", "--schedule", "fixed",
-                                "--lr", "3e-6"])
+    summary = resume(ckpt, out, "--no-export", "--schedule", "fixed", "--lr", "3e-6", iterations=2)
     assert loaded != 3e-6
     saved = torch.load(out / "model_3.pt", weights_only=False)
     assert [g["lr"] for g in saved["optimizer_state_dict"]["param_groups"]] == [3e-6]
@@ -358,9 +353,7 @@ def test_epochs_set_the_number_of_updates_per_iteration(run, tmp_path):
     ckpt = run["out"] / "model_1.pt"
     before = torch.load(ckpt, weights_only=False)["optimizer_state_dict"]["state"][0]["step"]
     out = tmp_path / "epochs"
-    slung_train.main(["--resume", str(ckpt), "--iterations", "1", "--out", str(out), "--envs", "8",
-                      "--steps-per-env", "16", "--threads", "1", "--no-export", "--epochs", "3",
-                      "--mini-batches", "2"])
+    resume(ckpt, out, "--no-export", "--epochs", "3", "--mini-batches", "2")
     saved = torch.load(out / "model_2.pt", weights_only=False)
     assert float(saved["optimizer_state_dict"]["state"][0]["step"]) - float(before) == 3 * 2
     assert saved["infos"]["slung"]["train_cfg"]["algorithm"]["num_learning_epochs"] == 3
@@ -448,8 +441,7 @@ def test_init_from_onnx_trains_the_critic_first(run, tmp_path):
     opt = warm["optimizer_state_dict"]
     assert len(opt["param_groups"]) == 1 and opt["param_groups"][0]["lr"] == pytest.approx(1e-3)
     assert float(opt["state"][0]["exp_avg_sq"].sum()) > 0.0
-    slung_train.main(["--resume", str(out / "model_1.pt"), "--iterations", "1", "--out", str(tmp_path / "resumed"),
-                      "--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export"])
+    resume(out / "model_1.pt", tmp_path / "resumed", "--no-export")
     last = torch.load(out / "model_2.pt", weights_only=False)
     assert not torch.equal(last["actor_state_dict"]["mlp.0.weight"], init["actor_state_dict"]["mlp.0.weight"])
     assert last["infos"]["slung"]["init_from"] == str(run["onnx"])
@@ -497,9 +489,8 @@ def test_anchor_keeps_the_actor_near_its_start(run, tmp_path):
     drift = {}
     for coef in ("0", "100"):
         out = tmp_path / f"anchor{coef}"
-        slung_train.main(["--resume", str(ckpt), "--iterations", "3", "--out", str(out), "--envs", "8",
-                          "--steps-per-env", "16", "--seed", "0", "--threads", "1", "--no-export",
-                          "--schedule", "fixed", "--lr", "3e-3", "--anchor-coef", coef])
+        resume(ckpt, out, "--seed", "0", "--no-export", "--schedule", "fixed", "--lr", "3e-3", "--anchor-coef", coef,
+               iterations=3)
         drift[coef] = float(np.sqrt(np.mean((torch_actions(out / "model_4.pt", obs) - start) ** 2)))
     assert drift["0"] > 0.0
     assert drift["100"] < 0.5 * drift["0"], drift
