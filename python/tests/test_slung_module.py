@@ -271,3 +271,43 @@ def test_system_figures_come_from_the_model():
     assert env.max_quad_thrust_n == pytest.approx(4 * 8.299)
     assert env.gravity_mps2 == pytest.approx(9.81)
     assert slung.VecEnv("hover1", num_envs=1, threads=1).total_mass_kg == pytest.approx(1.252)
+
+
+def test_snapshots_restore_an_env_exactly():
+    """A restored snapshot steps on exactly as the original env, also in another VecEnv."""
+    a = slung.VecEnv("race3", num_envs=2, seed=4, threads=1, mode="eval", auto_reset=False)
+    b = slung.VecEnv("race3", num_envs=3, seed=9, threads=1, mode="eval", auto_reset=False)
+    rng = np.random.default_rng(0)
+    act = lambda n, row: np.repeat(row[None], n, axis=0).astype(np.float32)  # noqa: E731
+    for _ in range(10):
+        a.step(act(2, rng.uniform(-0.2, 0.2, a.num_actions)))
+    snap = a.snapshot(0)
+    assert (snap.task, snap.steps, snap.next_gate, snap.laps) == ("race3", 10, 0, 0)
+    assert snap.time == pytest.approx(10 * a.control_dt)
+    assert snap.state.shape == (13 + 13 * 3,) and np.isnan(snap.first_lap_time)
+    b.restore([0, 2], snap)
+    a.restore(1, snap)
+    for _ in range(30):
+        row = rng.uniform(-0.3, 0.3, a.num_actions)
+        a.step(act(2, row))
+        b.step(act(3, row))
+        np.testing.assert_array_equal(a.observations()[0], b.observations()[0])
+        np.testing.assert_array_equal(a.observations()[1], b.observations()[2])
+        np.testing.assert_array_equal(a.rewards()[0], b.rewards()[2])
+    assert not np.array_equal(a.observations()[0], b.observations()[1])
+    np.testing.assert_array_equal(a.snapshot(0).state, b.snapshot(2).state)
+    assert a.snapshot(0).episode_return == b.snapshot(0).episode_return != snap.episode_return
+
+
+def test_snapshot_errors_name_the_problem():
+    a = slung.VecEnv("race3", num_envs=2, seed=0, threads=1)
+    h = slung.VecEnv("hover1", num_envs=2, seed=0, threads=1)
+    with pytest.raises(IndexError, match="env index 2 out of range"):
+        a.snapshot(2)
+    snap = a.snapshot(0)
+    with pytest.raises(IndexError, match="env index 7 out of range"):
+        a.restore([0, 7], snap)
+    with pytest.raises(TypeError, match="envs must be an int"):
+        a.restore("0", snap)
+    with pytest.raises(ValueError, match="state has 52 values, task `hover1` has 26"):
+        h.restore(0, snap)

@@ -32,12 +32,14 @@ use numpy::{
     Element, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyIndexError, PyRuntimeError, PyTypeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
 use slung_tasks::{builtin_toml, ResetMode, Task};
-use slung_vecenv::{VecEnv as RustVecEnv, VecEnvConfig};
+use slung_vecenv::{EnvSnapshot, VecEnv as RustVecEnv, VecEnvConfig};
 
 /// Message of a caught panic payload.
 fn panic_message(payload: &(dyn Any + Send)) -> String {
@@ -668,6 +670,51 @@ impl PyVecEnv {
         }
     }
 
+    /// A copy of env `i`'s whole simulation (dynamics state and episode bookkeeping) as a
+    /// `slung.Snapshot`, for `restore`. Raises `IndexError` for an index out of range.
+    fn snapshot(&self, i: usize) -> PyResult<PySnapshot> {
+        self.check_usable()?;
+        self.env
+            .snapshot(i)
+            .map(PySnapshot)
+            .map_err(|e| PyIndexError::new_err(e.to_string()))
+    }
+
+    /// Puts `snapshot` (from `snapshot()` of this or another env of the same task) into each
+    /// env of `envs` (an int or a sequence of ints): dynamics state, episode bookkeeping, the
+    /// observation computed afresh, the env active again and its step flags cleared. Stepping
+    /// a restored env goes on exactly as the original would. The random stream (resets only)
+    /// stays the env's own. Checks every index and the snapshot before changing anything:
+    /// `IndexError` for an index out of range, `ValueError` for a snapshot that does not fit
+    /// (state length, a non-finite value, a next gate not on the track).
+    fn restore(&mut self, envs: &Bound<'_, PyAny>, snapshot: &PySnapshot) -> PyResult<()> {
+        self.check_usable()?;
+        let list: Vec<usize> = if let Ok(i) = envs.extract::<usize>() {
+            vec![i]
+        } else if let Ok(v) = envs.extract::<Vec<usize>>() {
+            v
+        } else {
+            return Err(PyTypeError::new_err(format!(
+                "envs must be an int >= 0 or a sequence of them, got {}",
+                type_name(envs)
+            )));
+        };
+        if let Some(&bad) = list.iter().find(|&&i| i >= self.num_envs) {
+            return Err(PyIndexError::new_err(format!(
+                "env index {bad} out of range (num_envs = {})",
+                self.num_envs
+            )));
+        }
+        for i in list {
+            match guarded(|| self.env.restore(i, &snapshot.0)) {
+                Ok(Ok(())) => {}
+                Ok(Err(e)) => return Err(PyValueError::new_err(e.to_string())),
+                Err(msg) => return Err(self.poison("restore()", msg)),
+            }
+        }
+        Ok(())
+    }
+
     /// Episode statistics gathered since the last call (e.g. `episode/return`,
     /// `episode/crashes`, `env/invalid_actions`), as a dict of floats; then clears them.
     fn take_log<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -691,10 +738,79 @@ impl PyVecEnv {
     }
 }
 
+/// One env's simulation at a control step, from `VecEnv.snapshot(i)`: the flat dynamics state
+/// and the episode bookkeeping. Immutable; read its fields, or give it to `VecEnv.restore`.
+#[pyclass(name = "Snapshot", module = "slung", frozen)]
+pub struct PySnapshot(EnvSnapshot);
+
+#[pymethods]
+impl PySnapshot {
+    /// Name of the task it was taken from.
+    #[getter]
+    fn task(&self) -> &str {
+        &self.0.task
+    }
+    /// Flat dynamics state (float64 copy; SI units, world frame, layout of
+    /// `slung_dynamics::StateLayout`: payload position, velocity, attitude quaternion and body
+    /// rates; per link its unit direction and angular velocity; per quad its attitude
+    /// quaternion and body rates; 13 + 13 n values).
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.0.state)
+    }
+    /// Control steps taken in the episode.
+    #[getter]
+    fn steps(&self) -> u32 {
+        self.0.episode.steps
+    }
+    /// Simulated time since the episode start [s].
+    #[getter]
+    fn time(&self) -> f64 {
+        self.0.episode.time
+    }
+    /// Race: 0-based index of the next gate to pass.
+    #[getter]
+    fn next_gate(&self) -> u32 {
+        self.0.episode.next_gate
+    }
+    /// Race: gates passed in the episode.
+    #[getter]
+    fn gates_passed(&self) -> u32 {
+        self.0.episode.gates_passed
+    }
+    /// Race: laps completed.
+    #[getter]
+    fn laps(&self) -> u32 {
+        self.0.episode.laps
+    }
+    /// Race: time at which the first lap from the start pose was completed [s]; NaN before.
+    #[getter]
+    fn first_lap_time(&self) -> f64 {
+        self.0.episode.first_lap_time
+    }
+    /// Sum of rewards in the episode so far.
+    #[getter]
+    fn episode_return(&self) -> f64 {
+        self.0.episode.ret
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "slung.Snapshot(task={:?}, steps={}, time={:.3}, next_gate={}, laps={})",
+            self.0.task,
+            self.0.episode.steps,
+            self.0.episode.time,
+            self.0.episode.next_gate,
+            self.0.episode.laps
+        )
+    }
+}
+
 /// slung: n quadrotors carrying a payload on rigid links, as a vectorized RL environment.
 #[pymodule]
 fn slung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<PyVecEnv>()?;
+    m.add_class::<PySnapshot>()?;
     Ok(())
 }

@@ -73,6 +73,32 @@ pub enum EnvError {
     /// The rayon pool could not be built.
     #[error("thread pool: {0}")]
     Pool(String),
+    /// An env index out of range.
+    #[error("env index {index} out of range (num_envs = {num_envs})")]
+    Index {
+        /// Index given.
+        index: usize,
+        /// Number of envs.
+        num_envs: usize,
+    },
+    /// A snapshot that does not fit this env.
+    #[error("snapshot: {0}")]
+    Snapshot(String),
+}
+
+/// One env's whole simulation at a control step: its flat dynamics state and its episode
+/// bookkeeping (time, next gate, laps, lap times, returns). Stepping two envs restored from the
+/// same snapshot with the same actions gives bit-identical results, which is what a
+/// sampling planner (MPPI, tree search) or a replay needs. The env's random stream is not part
+/// of it: it only drives resets, and each env keeps its own.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvSnapshot {
+    /// Name of the task it was taken from.
+    pub task: String,
+    /// Flat dynamics state (`slung_dynamics::StateLayout`; SI units, world frame).
+    pub state: Vec<f64>,
+    /// Episode bookkeeping.
+    pub episode: EpisodeState,
 }
 
 /// How to build a [`VecEnv`].
@@ -605,6 +631,73 @@ impl VecEnv {
         }
         Ok(())
     }
+    /// A copy of env `i`'s simulation (see [`EnvSnapshot`]).
+    pub fn snapshot(&self, i: usize) -> Result<EnvSnapshot, EnvError> {
+        self.check_index(i)?;
+        Ok(EnvSnapshot {
+            task: self.task.name().to_string(),
+            state: self.state(i).to_vec(),
+            episode: self.episodes[i],
+        })
+    }
+
+    /// Puts `snap` into env `i`: its dynamics state and episode bookkeeping, the observation
+    /// computed afresh, the env active again (also after it finished without auto-reset) and
+    /// its step flags cleared. The snapshot may come from another env of the same task, in
+    /// this `VecEnv` or another. Refused, with the env unchanged, when the index is out of
+    /// range, the state has the wrong length or a non-finite value, or the snapshot's next gate
+    /// is not a gate of this task's track.
+    pub fn restore(&mut self, i: usize, snap: &EnvSnapshot) -> Result<(), EnvError> {
+        self.check_index(i)?;
+        let sd = self.task.state_dim();
+        if snap.state.len() != sd {
+            return Err(EnvError::Snapshot(format!(
+                "state has {} values, task `{}` has {sd} (snapshot of task `{}`)",
+                snap.state.len(),
+                self.task.name(),
+                snap.task
+            )));
+        }
+        if let Some(k) = snap.state.iter().position(|x| !x.is_finite()) {
+            return Err(EnvError::Snapshot(format!(
+                "state value {k} is not finite ({})",
+                snap.state[k]
+            )));
+        }
+        let gates = self.task.track().map_or(0, |t| t.len());
+        if gates > 0 && snap.episode.next_gate as usize >= gates {
+            return Err(EnvError::Snapshot(format!(
+                "next gate {} is not a gate of the track ({gates} gates)",
+                snap.episode.next_gate
+            )));
+        }
+        let od = self.task.obs_dim();
+        self.states[i * sd..(i + 1) * sd].copy_from_slice(&snap.state);
+        self.episodes[i] = snap.episode;
+        self.task.observe(
+            &self.states[i * sd..(i + 1) * sd],
+            &self.episodes[i],
+            &mut self.obs[i * od..(i + 1) * od],
+        );
+        self.rewards[i] = 0.0;
+        self.terminated[i] = 0;
+        self.truncated[i] = 0;
+        self.episode_len[i] = snap.episode.steps;
+        self.active[i] = true;
+        self.finished[i] = None;
+        Ok(())
+    }
+
+    fn check_index(&self, i: usize) -> Result<(), EnvError> {
+        if i >= self.cfg.num_envs {
+            return Err(EnvError::Index {
+                index: i,
+                num_envs: self.cfg.num_envs,
+            });
+        }
+        Ok(())
+    }
+
     /// Flat dynamics state of env `i`.
     pub fn state(&self, i: usize) -> &[f64] {
         let sd = self.task.state_dim();

@@ -280,3 +280,100 @@ fn demo_starts_are_validated_and_used_by_training_resets() {
     }
     assert!(eval_restarts >= 4, "{eval_restarts} eval restarts");
 }
+
+/// A snapshot restored into other envs (of this VecEnv and of another with a different seed
+/// and thread count) continues exactly as the original: same observations, rewards, flags,
+/// states and race bookkeeping, step for step, through gate passages and episode ends.
+#[test]
+fn restored_snapshots_continue_bit_identically() {
+    let eval = |n, seed, threads| {
+        VecEnv::new(
+            Task::builtin("race3").unwrap(),
+            VecEnvConfig {
+                num_envs: n,
+                seed,
+                threads,
+                mode: ResetMode::Eval,
+                auto_reset: false,
+            },
+        )
+        .unwrap()
+    };
+    let mut a = eval(4, 3, 1);
+    let mut b = eval(3, 11, 2);
+    let mut rng = Rng::new(5, 5);
+    let ad = a.act_dim();
+    for _ in 0..20 {
+        a.step(&random_actions(&mut rng, 4 * ad)).unwrap();
+    }
+    let snap = a.snapshot(1).unwrap();
+    assert_eq!(snap.episode.steps, 20);
+    a.restore(3, &snap).unwrap();
+    for i in 0..3 {
+        b.restore(i, &snap).unwrap();
+    }
+    let od = a.obs_dim();
+    assert_eq!(
+        &a.observations()[od..2 * od],
+        &b.observations()[2 * od..3 * od]
+    );
+    let mut active_steps = 0;
+    for _ in 0..200 {
+        let row = random_actions(&mut rng, ad);
+        let act_a: Vec<f32> = (0..4).flat_map(|_| row.clone()).collect();
+        let act_b: Vec<f32> = (0..3).flat_map(|_| row.clone()).collect();
+        a.step(&act_a).unwrap();
+        b.step(&act_b).unwrap();
+        for (ea, eb) in [(1, 0), (3, 1), (3, 2)] {
+            assert_eq!(a.state(ea), b.state(eb));
+            // NaN marks times not yet reached, so compare the bookkeeping as printed.
+            assert_eq!(
+                format!("{:?}", a.episode(ea)),
+                format!("{:?}", b.episode(eb))
+            );
+            assert_eq!(a.rewards()[ea], b.rewards()[eb]);
+            assert_eq!(a.terminated()[ea], b.terminated()[eb]);
+            assert_eq!(
+                &a.observations()[ea * od..(ea + 1) * od],
+                &b.observations()[eb * od..(eb + 1) * od]
+            );
+        }
+        active_steps += usize::from(a.is_active(1));
+    }
+    assert!(active_steps > 0);
+    // A finished env comes back to life when restored.
+    assert!(
+        !a.is_active(1),
+        "random actions should end the episode within 220 steps"
+    );
+    a.restore(1, &snap).unwrap();
+    assert!(a.is_active(1));
+    assert_eq!(a.episode(1).steps, 20);
+}
+
+#[test]
+fn snapshots_that_do_not_fit_are_refused() {
+    let mut a = env("race3", 2, 0, 1);
+    let mut h = env("hover1", 2, 0, 1);
+    let err = a.snapshot(2).unwrap_err().to_string();
+    assert!(
+        err.contains("index 2") && err.contains("num_envs = 2"),
+        "{err}"
+    );
+    let snap = a.snapshot(0).unwrap();
+    let before = h.state(0).to_vec();
+    let err = h.restore(0, &snap).unwrap_err().to_string();
+    assert!(err.contains("race3") && err.contains("hover1"), "{err}");
+    assert_eq!(h.state(0), &before[..]);
+    let mut bad = snap.clone();
+    bad.state[4] = f64::NAN;
+    let err = a.restore(1, &bad).unwrap_err().to_string();
+    assert!(err.contains("value 4") && err.contains("NaN"), "{err}");
+    let mut bad = snap.clone();
+    bad.episode.next_gate = 7;
+    let err = a.restore(1, &bad).unwrap_err().to_string();
+    assert!(err.contains("next gate 7"), "{err}");
+    assert!(a.restore(0, &snap).is_ok());
+    let err = a.restore(5, &snap).unwrap_err().to_string();
+    assert!(err.contains("index 5"), "{err}");
+}
