@@ -1,0 +1,107 @@
+"""`slung_train.mppi` (a sampling planner on the exact simulator) and `slung_train.distill`
+(fitting a policy to the planner's actions), on the shipped race3 policy."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import REPO, SLUNG_MISSING
+
+slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
+pytest.importorskip("onnx")
+
+from slung_train import distill, mppi  # noqa: E402
+from slung_train.onnx_import import read_policy  # noqa: E402
+
+RACE3 = str(REPO / "policies" / "race3.onnx")
+
+
+def _task_file(tmp_path, policy: mppi.NumpyPolicy) -> str:
+    path = tmp_path / "task.toml"
+    path.write_text(policy.task_spec)
+    return str(path)
+
+
+def test_numpy_policy_is_the_onnx_graph():
+    from onnx.reference import ReferenceEvaluator
+
+    pol = mppi.NumpyPolicy(RACE3)
+    obs = np.random.default_rng(0).normal(size=(5, pol.obs_dim)).astype(np.float32)
+    sess = ReferenceEvaluator(RACE3)
+    np.testing.assert_allclose(pol(obs), sess.run(None, {"obs": obs})[0], atol=1e-5)
+
+
+def test_one_sample_flies_the_policy_itself(tmp_path):
+    """With one sample (copy 0 carries no perturbation) the planner's actions are the policy's,
+    so the planned flight is the policy's own flight from the same start."""
+    pol = mppi.NumpyPolicy(RACE3)
+    task = _task_file(tmp_path, pol)
+    planner = mppi.Planner(pol, task, mppi.PlannerConfig(samples=1, horizon=5, tail=5))
+    starts = slung.VecEnv(task, num_envs=2, seed=3, threads=1, mode="eval", auto_reset=False)
+    start = starts.snapshot(1)
+    data: list = []
+    fig = mppi.plan_episode(planner, task, start, 0.6, data)
+    assert fig["steps"] == 30 and not fig["crashed"] and fig["mean_gain"] == 0.0
+    plain = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
+    plain.restore(0, start)
+    for k, (obs, action, base, t, gate) in enumerate(data):
+        np.testing.assert_array_equal(obs, plain.observations()[0])
+        np.testing.assert_array_equal(action, base)
+        assert t == pytest.approx(k * 0.02) and gate == plain.snapshot(0).next_gate
+        plain.step(pol(plain.observations()).astype(np.float32))
+    assert plain.snapshot(0).time == pytest.approx(0.6)
+
+
+def test_scores_rank_a_crash_below_the_policy(tmp_path):
+    pol = mppi.NumpyPolicy(RACE3)
+    task = _task_file(tmp_path, pol)
+    cfg = mppi.PlannerConfig(samples=2, horizon=60, tail=5, crash_cost=100.0)
+    planner = mppi.Planner(pol, task, cfg)
+    start = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False).snapshot(0)
+    delta = np.zeros((2, 60, pol.act_dim), np.float32)
+    delta[1, :, 3::4] = -10.0  # every quad's thrust command to its minimum: the payload falls
+    r = planner.scores(start, delta)
+    assert r[0] > 0 and r[1] < r[0] - 100.0
+
+
+def test_planner_settings_are_checked():
+    with pytest.raises(ValueError, match="samples must be >= 1"):
+        mppi.PlannerConfig(samples=0).validate()
+    with pytest.raises(ValueError, match="sigma must be finite and > 0"):
+        mppi.PlannerConfig(sigma=float("nan")).validate()
+    with pytest.raises(SystemExit):
+        mppi.main([RACE3, "--policy-share", "1.5"])
+
+
+def test_planned_dataset_distils_into_a_policy(tmp_path, capsys):
+    """A short planned flight writes a dataset; fitting the policy to it lowers the loss on it
+    and writes an ONNX policy with the same normalizer and a resumable checkpoint."""
+    data = tmp_path / "d.npz"
+    out = mppi.main([RACE3, "--episodes", "2", "--seconds", "0.3", "--samples", "8", "--horizon", "10",
+                     "--tail", "5", "--dataset", str(data), "--json", str(tmp_path / "f.json")])
+    assert len(out["episodes"]) == 2 and out["crashes"] == 0
+    with np.load(data) as d:
+        assert d["obs"].shape == (30, 72) and d["action"].shape == (30, 12)
+        assert list(np.unique(d["episode"])) == [0, 1] and not d["crashed"].any()
+        assert np.abs(d["action"] - d["policy_action"]).max() > 0  # the planner did change something
+    assert json.loads((tmp_path / "f.json").read_text())["planner"]["samples"] == 8
+    fig = distill.main([RACE3, str(data), "--out", str(tmp_path / "bc.onnx"), "--epochs", "40", "--val", "0",
+                        "--lr", "1e-3", "--batch", "10"])
+    assert fig["train_loss"] < 0.5 * fig["train_loss_initial"]
+    a, b = read_policy(RACE3), read_policy(tmp_path / "bc.onnx")
+    np.testing.assert_array_equal(a["mean"], b["mean"])
+    np.testing.assert_allclose(a["std"], b["std"], rtol=1e-6)
+    assert not np.array_equal(a["layers"][0][0], b["layers"][0][0])
+    from slung_train.export import load_checkpoint
+
+    actor, infos = load_checkpoint(tmp_path / "bc.pt")
+    assert infos["distill"]["steps"] == 30 and "slung_train.distill" in infos["train_command"]
+
+
+def test_distill_refuses_what_is_not_a_dataset(tmp_path):
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, obs=np.zeros((3, 72), np.float32))
+    with pytest.raises(ValueError, match="not a slung_train.mppi dataset"):
+        distill.load_datasets([str(bad)])

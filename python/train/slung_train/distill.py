@@ -1,0 +1,160 @@
+"""Distils planned flights into a policy: supervised fitting of an exported actor to the actions
+that `slung_train.mppi` executed.
+
+The planner flies faster than the policy it plans around, but needs hundreds of rollouts per
+control step; the shipped artifact must be a policy (one ONNX file, run by `slung eval`). This
+fits the policy's MLP to the planner's actions at the observations the planner visited
+(behaviour cloning; with DAgger-style rounds when the datasets come from flights around the
+previous distilled policy):
+
+- the actor starts from `INIT.onnx` (read back exactly, `onnx_import`); its observation
+  normalizer stays fixed, so the inputs keep the scale the actor was trained with;
+- the loss is the mean squared difference of the actions *as the env applies them*, clipped to
+  [-1, 1] (a saturated thrust command is not an error);
+- steps of episodes that crashed are left out, or only their last `--crash-cut` seconds
+  (`--keep-crashed`); a held-out share of the episodes (`--val`) gives the validation loss,
+  printed for the initial actor as well, so the fit's gain can be read off;
+- writes `OUT.onnx` (`slung_train.export`, with the task of `INIT.onnx`) and, beside it,
+  `OUT.pt`, a trainable checkpoint (the fitted actor; the critic of `--critic` if given, else a
+  fresh one) for `python -m slung_train.train --resume`.
+
+    python -m slung_train.distill policies/race3.onnx runs/mppi/d0_*.npz --out runs/mppi/bc0.onnx
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from slung_train.export import INFOS_KEY, DeterministicPolicy, build_actor, export_onnx
+from slung_train.onnx_import import checkpoint_from_onnx
+
+
+def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: float = 1.0) -> dict[str, np.ndarray]:
+    """The steps of the `mppi` datasets at `paths`, concatenated, with a global `episode` index.
+    Crashed episodes are dropped, or with `keep_crashed` only their last `crash_cut_s` seconds."""
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "episode")}
+    offset = 0
+    for p in paths:
+        with np.load(p) as d:
+            missing = {"obs", "action", "episode", "crashed", "time"} - set(d.files)
+            if missing:
+                raise ValueError(f"{p}: not a slung_train.mppi dataset (missing {sorted(missing)})")
+            ep, crashed, t = d["episode"], d["crashed"].astype(bool), d["time"]
+            keep = ~crashed
+            if keep_crashed:
+                for e in np.unique(ep[crashed]):
+                    m = ep == e
+                    keep |= m & (t < t[m].max() - crash_cut_s)
+            for k in ("obs", "action"):
+                parts[k].append(d[k][keep].astype(np.float32))
+            parts["episode"].append(ep[keep] + offset)
+            offset += int(ep.max()) + 1 if len(ep) else 0
+    out = {k: np.concatenate(v) if v else np.zeros((0,)) for k, v in parts.items()}
+    if len(out["obs"]) == 0:
+        raise ValueError(f"no usable steps in {paths}")
+    return out
+
+
+def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, batch: int, val: float,
+        seed: int, log=print) -> tuple[torch.nn.Module, dict, dict]:
+    """Fits the actor of `init_onnx` to `data`; returns the actor, the checkpoint dict it came
+    from (for its infos and critic) and the fit's figures."""
+    if epochs < 1 or batch < 1 or not (lr > 0 and math.isfinite(lr)) or not (0 <= val < 1):
+        raise ValueError(f"bad fit settings: epochs {epochs}, batch {batch}, lr {lr}, val {val}")
+    ckpt = checkpoint_from_onnx(init_onnx, 0.05)
+    infos = ckpt["infos"][INFOS_KEY]
+    actor = build_actor(infos["obs_dim"], infos["act_dim"], infos["train_cfg"]["actor"])
+    actor.load_state_dict(ckpt["actor_state_dict"])
+    if data["obs"].shape[1] != infos["obs_dim"] or data["action"].shape[1] != infos["act_dim"]:
+        raise ValueError(
+            f"dataset sizes (obs {data['obs'].shape[1]}, actions {data['action'].shape[1]}) do not match "
+            f"{init_onnx} ({infos['obs_dim']}, {infos['act_dim']})"
+        )
+    rng = np.random.default_rng(seed)
+    torch.manual_seed(seed)
+    episodes = np.unique(data["episode"])
+    n_val = int(round(val * len(episodes)))
+    val_eps = rng.choice(episodes, size=n_val, replace=False) if n_val else np.array([], int)
+    is_val = np.isin(data["episode"], val_eps)
+    obs = torch.from_numpy(data["obs"])
+    target = torch.from_numpy(np.clip(data["action"], -1.0, 1.0))
+    tr, va = np.flatnonzero(~is_val), np.flatnonzero(is_val)
+    policy = DeterministicPolicy(actor)
+    params = list(policy.mlp.parameters())
+    for p in params:
+        p.requires_grad_(True)
+    opt = torch.optim.Adam(params, lr=lr)
+
+    def loss_on(idx: np.ndarray) -> float:
+        if len(idx) == 0:
+            return float("nan")
+        with torch.no_grad():
+            pred = policy(obs[idx]).clamp(-1.0, 1.0)
+            return float(((pred - target[idx]) ** 2).mean())
+
+    figures = {"steps": len(tr), "val_steps": len(va), "episodes": len(episodes), "val_episodes": n_val,
+               "train_loss_initial": loss_on(tr), "val_loss_initial": loss_on(va)}
+    log(f"fit: {len(tr)} steps ({len(episodes) - n_val} episodes), validation {len(va)} steps ({n_val}); "
+        f"initial loss {figures['train_loss_initial']:.5f} / {figures['val_loss_initial']:.5f}")
+    t0 = time.time()
+    for epoch in range(epochs):
+        perm = rng.permutation(tr)
+        for i in range(0, len(perm), batch):
+            idx = perm[i:i + batch]
+            pred = policy(obs[idx]).clamp(-1.0, 1.0)
+            loss = ((pred - target[idx]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        if epoch == epochs - 1 or (epoch + 1) % max(1, epochs // 10) == 0:
+            log(f"  epoch {epoch + 1}/{epochs}: loss {loss_on(tr):.5f} / {loss_on(va):.5f}")
+    figures.update(train_loss=loss_on(tr), val_loss=loss_on(va), wall_s=round(time.time() - t0, 1))
+    actor.mlp.load_state_dict(policy.mlp.state_dict())
+    return actor, ckpt, figures
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(prog="python -m slung_train.distill", description=__doc__.split("\n\n")[0])
+    ap.add_argument("init", help="exported ONNX policy to start from (its task goes into the output)")
+    ap.add_argument("datasets", nargs="+", help="datasets written by `python -m slung_train.mppi --dataset`")
+    ap.add_argument("--out", required=True, help="ONNX file to write (a .pt checkpoint is written beside it)")
+    ap.add_argument("--epochs", type=int, default=30)
+    ap.add_argument("--lr", type=float, default=3e-4)
+    ap.add_argument("--batch", type=int, default=512)
+    ap.add_argument("--val", type=float, default=0.1, help="share of the episodes held out")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--keep-crashed", action="store_true", help="keep crashed episodes but their last --crash-cut s")
+    ap.add_argument("--crash-cut", type=float, default=1.0, help="seconds cut before a crash [s]")
+    ap.add_argument("--critic", help="checkpoint whose critic goes into OUT.pt")
+    args = ap.parse_args(argv)
+    data = load_datasets(args.datasets, args.keep_crashed, args.crash_cut)
+    actor, ckpt, figures = fit(args.init, data, epochs=args.epochs, lr=args.lr, batch=args.batch, val=args.val,
+                               seed=args.seed)
+    infos = ckpt["infos"][INFOS_KEY]
+    out = Path(args.out)
+    command = "python -m slung_train.distill " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    export_onnx(actor, out, task_spec=infos["task_spec"], task_name=infos["task_name"],
+                iterations=int(infos.get("onnx_iterations", 0)), train_command=command)
+    ckpt["actor_state_dict"] = actor.state_dict()
+    if args.critic:
+        ckpt["critic_state_dict"] = torch.load(args.critic, map_location="cpu", weights_only=False)["critic_state_dict"]
+    infos["train_command"] = command
+    infos["distill"] = figures
+    tmp = out.with_suffix(".pt.tmp")
+    torch.save(ckpt, tmp)
+    tmp.replace(out.with_suffix(".pt"))
+    print(json.dumps(figures))
+    return figures
+
+
+if __name__ == "__main__":
+    sys.exit(0 if main() else 1)
