@@ -793,6 +793,19 @@ impl PySnapshot {
     fn episode_return(&self) -> f64 {
         self.0.episode.ret
     }
+    /// True when the episode counts as a training episode: the task's training-only settings
+    /// (`train_gate_margin_m`: crashes on, and progress to, the shrunk openings) apply to it.
+    #[getter]
+    fn training(&self) -> bool {
+        self.0.episode.training
+    }
+    /// A copy with `training` set as given, e.g. to plan an eval episode's continuation
+    /// against the shrunk openings of a task with a training gate margin.
+    fn with_training(&self, training: bool) -> PySnapshot {
+        let mut s = self.0.clone();
+        s.episode.training = training;
+        PySnapshot(s)
+    }
 
     fn __repr__(&self) -> String {
         format!(

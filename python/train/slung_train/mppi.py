@@ -131,8 +131,11 @@ class Planner:
     """MPPI over `samples` copies of one env (see the module doc)."""
 
     def __init__(self, policy: NumpyPolicy, task: str, cfg: PlannerConfig, seed: int = 0,
-                 critic: tuple[NumpyMLP, float] | None = None):
+                 critic: tuple[NumpyMLP, float] | None = None, plan_training: bool = False):
+        """`task` is the task the samples fly; with `plan_training` every sample's episode
+        counts as a training one, so that task's training gate margin applies to the plan."""
         cfg.validate()
+        self.plan_training = plan_training
         self.policy, self.cfg = policy, cfg
         self.critic, self.gamma = critic if critic is not None else (None, 1.0)
         self.env = slung.VecEnv(task, num_envs=cfg.samples, seed=seed, threads=1, mode="eval", auto_reset=False)
@@ -152,6 +155,8 @@ class Planner:
         discounted sum of its rewards, plus the critic's value of its last state (when a critic
         is given and the sample did not crash), minus `crash_cost` if it crashed."""
         env, cfg = self.env, self.cfg
+        if self.plan_training:
+            snap = snap.with_training(True)
         env.restore(list(range(cfg.samples)), snap)
         ret = np.zeros(cfg.samples)
         crashed = np.zeros(cfg.samples, bool)
@@ -187,11 +192,13 @@ class Planner:
 
 
 def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: list | None = None, log=None,
-                 policy_share: float = 0.0, rng: np.random.Generator | None = None) -> dict:
+                 policy_share: float = 0.0, rng: np.random.Generator | None = None,
+                 student: NumpyMLP | None = None) -> dict:
     """Flies one episode of `task` from snapshot `start` with the planner for `seconds` (or
     until it ends). With `policy_share` > 0, that share of the steps (drawn with `rng`) flies
-    the policy's own action instead of the planned one, while the dataset still records the
-    planned one: the states then come from nearer the policy's own flight (DAgger's mixture)."""
+    the action of `student` (default: the planner's own policy) instead of the planned one,
+    while the dataset still records the planned one: the states then come from nearer the
+    student's own flight (DAgger's mixture)."""
     runner = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
     runner.restore(0, start)
     planner.reset_plan()
@@ -207,7 +214,9 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
         gains.append(st["gain"])
         if dataset is not None:
             dataset.append((obs, action, base, snap.time, snap.next_gate))
-        flown = base if policy_share > 0 and rng.random() < policy_share else action
+        flown = action
+        if policy_share > 0 and rng.random() < policy_share:
+            flown = base if student is None else student(obs[None])[0]
         runner.step(np.ascontiguousarray(flown[None], dtype=np.float32))
         s = runner.snapshot(0)
         if s.laps > last_laps:
@@ -242,7 +251,10 @@ def main(argv: list[str] | None = None) -> dict:
     for f in PlannerConfig.__dataclass_fields__.values():
         ap.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
     ap.add_argument("--policy-share", type=float, default=0.0,
-                    help="share of the steps that fly the policy's action (the planned one is still recorded)")
+                    help="share of the steps that fly the policy's (or --student's) action; the planned one is still recorded")
+    ap.add_argument("--student", help="ONNX policy whose actions --policy-share steps fly (DAgger); default the policy")
+    ap.add_argument("--plan-task", help="task the samples fly, as training episodes (e.g. one with train_gate_margin_m "
+                    "> 0: the plan keeps that far from the frames); default the flown task")
     ap.add_argument("--critic", help="training checkpoint (.pt) whose critic values each sample's last state")
     ap.add_argument("--json", help="write the figures here")
     ap.add_argument("--dataset", help="write the visited observations and actions here (.npz)")
@@ -262,15 +274,19 @@ def main(argv: list[str] | None = None) -> dict:
         task = tmp.name
     try:
         critic = load_critic(args.critic) if args.critic else None
-        planner = Planner(policy, task, cfg, seed=args.seed, critic=critic)
+        planner = Planner(policy, args.plan_task or task, cfg, seed=args.seed, critic=critic,
+                          plan_training=args.plan_task is not None)
         starts = slung.VecEnv(task, num_envs=args.first + args.episodes, seed=args.seed, threads=1, mode="eval", auto_reset=False)
         dataset: list | None = [] if args.dataset else None
         mix_rng = np.random.default_rng(args.seed + 1)
+        student = NumpyPolicy(args.student) if args.student else None
+        if student is not None and (student.obs_dim, student.act_dim) != (policy.obs_dim, policy.act_dim):
+            raise ValueError(f"--student {args.student} has other sizes than {args.policy}")
         episodes = []
         for e in range(args.first, args.first + args.episodes):
             t0 = time.time()
             fig = plan_episode(planner, task, starts.snapshot(e), args.seconds, dataset, log=lambda m: print(m, flush=True),
-                               policy_share=args.policy_share, rng=mix_rng)
+                               policy_share=args.policy_share, rng=mix_rng, student=student)
             fig["episode"] = e
             fig["wall_s"] = round(time.time() - t0, 1)
             episodes.append(fig)
@@ -283,6 +299,8 @@ def main(argv: list[str] | None = None) -> dict:
     firsts = [f["first_lap_s"] for f in episodes if f["first_lap_s"] is not None]
     out = {
         "policy": args.policy,
+        "student": args.student,
+        "policy_share": args.policy_share,
         "planner": asdict(cfg),
         "seed": args.seed,
         "episodes": episodes,
