@@ -105,3 +105,17 @@ def test_distill_refuses_what_is_not_a_dataset(tmp_path):
     np.savez(bad, obs=np.zeros((3, 72), np.float32))
     with pytest.raises(ValueError, match="not a slung_train.mppi dataset"):
         distill.load_datasets([str(bad)])
+
+
+def test_distill_into_a_fresh_network_keeps_the_normalizer(tmp_path):
+    pol = mppi.NumpyPolicy(RACE3)
+    rng = np.random.default_rng(1)
+    obs = (pol.mean + pol.denom * rng.normal(size=(64, pol.obs_dim))).astype(np.float32)
+    data = {"obs": obs, "action": np.clip(pol(obs), -1, 1), "episode": np.repeat(np.arange(4), 16)}
+    actor, ckpt, fig = distill.fit(RACE3, data, epochs=3, lr=1e-3, batch=16, val=0.25, seed=0, hidden=[32, 16],
+                                   log=lambda m: None)
+    assert [m.out_features for m in actor.mlp if hasattr(m, "out_features")] == [32, 16, 12]
+    np.testing.assert_array_equal(actor.obs_normalizer._mean.numpy()[0], pol.mean)
+    assert fig["val_steps"] == 16 and fig["train_loss_initial"] > 0
+    with pytest.raises(ValueError, match="hidden sizes"):
+        distill.fit(RACE3, data, epochs=1, lr=1e-3, batch=16, val=0.0, seed=0, hidden=[0])

@@ -311,3 +311,22 @@ def test_snapshot_errors_name_the_problem():
         a.restore("0", snap)
     with pytest.raises(ValueError, match="state has 52 values, task `hover1` has 26"):
         h.restore(0, snap)
+
+
+def test_snapshot_training_flag_selects_the_training_margin():
+    """An eval snapshot marked as training flies against the shrunk openings of a task with a
+    training gate margin: its progress, measured to the shrunk opening, differs from the eval's."""
+    from conftest import REPO
+
+    margin = str(REPO / "configs" / "race3_cont2_m10.toml")
+    ev = slung.VecEnv(margin, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
+    snap = ev.snapshot(0)
+    assert snap.training is False and snap.with_training(True).training is True
+    assert snap.training is False  # a copy: the original is unchanged
+    env = slung.VecEnv(margin, num_envs=2, seed=0, threads=1, mode="eval", auto_reset=False)
+    env.restore(0, snap)
+    env.restore(1, snap.with_training(True))
+    assert env.snapshot(1).training and not env.snapshot(0).training
+    env.step(np.zeros((2, env.num_actions), np.float32))
+    r = env.rewards()
+    assert r[0] != r[1]

@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from slung_train.export import INFOS_KEY, DeterministicPolicy, build_actor, export_onnx
-from slung_train.onnx_import import checkpoint_from_onnx
+from slung_train.onnx_import import checkpoint_from_onnx, model_cfgs
 
 
 def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: float = 1.0) -> dict[str, np.ndarray]:
@@ -65,15 +65,35 @@ def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: flo
 
 
 def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, batch: int, val: float,
-        seed: int, log=print) -> tuple[torch.nn.Module, dict, dict]:
-    """Fits the actor of `init_onnx` to `data`; returns the actor, the checkpoint dict it came
-    from (for its infos and critic) and the fit's figures."""
+        seed: int, hidden: list[int] | None = None, log=print) -> tuple[torch.nn.Module, dict, dict]:
+    """Fits the actor of `init_onnx` to `data` (or, with `hidden`, a fresh MLP of those hidden
+    sizes with the init's normalizer); returns the actor, the checkpoint dict it came from (for
+    its infos and critic) and the fit's figures. The learning rate decays linearly to a tenth."""
     if epochs < 1 or batch < 1 or not (lr > 0 and math.isfinite(lr)) or not (0 <= val < 1):
         raise ValueError(f"bad fit settings: epochs {epochs}, batch {batch}, lr {lr}, val {val}")
+    if hidden is not None and (not hidden or min(hidden) < 1):
+        raise ValueError(f"hidden sizes must be >= 1, got {hidden}")
     ckpt = checkpoint_from_onnx(init_onnx, 0.05)
     infos = ckpt["infos"][INFOS_KEY]
-    actor = build_actor(infos["obs_dim"], infos["act_dim"], infos["train_cfg"]["actor"])
-    actor.load_state_dict(ckpt["actor_state_dict"])
+    if hidden is not None:
+        torch.manual_seed(seed)
+        cfgs = model_cfgs(list(hidden), infos["train_cfg"]["actor"]["activation"], 0.05)
+        actor = build_actor(infos["obs_dim"], infos["act_dim"], cfgs["actor"])
+        sd = actor.state_dict()
+        for k, v in ckpt["actor_state_dict"].items():
+            if k.startswith("obs_normalizer."):
+                sd[k] = v
+        actor.load_state_dict(sd)
+        critic = build_actor(infos["obs_dim"], 1, cfgs["critic"])
+        csd = critic.state_dict()
+        for k, v in ckpt["critic_state_dict"].items():
+            if k.startswith("obs_normalizer."):
+                csd[k] = v
+        ckpt["critic_state_dict"] = csd
+        infos["train_cfg"] = {"actor": cfgs["actor"], "critic": cfgs["critic"]}
+    else:
+        actor = build_actor(infos["obs_dim"], infos["act_dim"], infos["train_cfg"]["actor"])
+        actor.load_state_dict(ckpt["actor_state_dict"])
     if data["obs"].shape[1] != infos["obs_dim"] or data["action"].shape[1] != infos["act_dim"]:
         raise ValueError(
             f"dataset sizes (obs {data['obs'].shape[1]}, actions {data['action'].shape[1]}) do not match "
@@ -93,6 +113,7 @@ def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, 
     for p in params:
         p.requires_grad_(True)
     opt = torch.optim.Adam(params, lr=lr)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda e: 1.0 - 0.9 * e / max(1, epochs - 1))
 
     def loss_on(idx: np.ndarray) -> float:
         if len(idx) == 0:
@@ -115,6 +136,7 @@ def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, 
             opt.zero_grad()
             loss.backward()
             opt.step()
+        sched.step()
         if epoch == epochs - 1 or (epoch + 1) % max(1, epochs // 10) == 0:
             log(f"  epoch {epoch + 1}/{epochs}: loss {loss_on(tr):.5f} / {loss_on(va):.5f}")
     figures.update(train_loss=loss_on(tr), val_loss=loss_on(va), wall_s=round(time.time() - t0, 1))
@@ -134,18 +156,19 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--keep-crashed", action="store_true", help="keep crashed episodes but their last --crash-cut s")
     ap.add_argument("--crash-cut", type=float, default=1.0, help="seconds cut before a crash [s]")
-    ap.add_argument("--critic", help="checkpoint whose critic goes into OUT.pt")
+    ap.add_argument("--critic", help="checkpoint whose critic goes into OUT.pt (same hidden sizes)")
+    ap.add_argument("--hidden", type=int, nargs="+", help="fit a fresh MLP of these hidden sizes (the init's normalizer)")
     args = ap.parse_args(argv)
     data = load_datasets(args.datasets, args.keep_crashed, args.crash_cut)
     actor, ckpt, figures = fit(args.init, data, epochs=args.epochs, lr=args.lr, batch=args.batch, val=args.val,
-                               seed=args.seed)
+                               seed=args.seed, hidden=args.hidden)
     infos = ckpt["infos"][INFOS_KEY]
     out = Path(args.out)
     command = "python -m slung_train.distill " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     export_onnx(actor, out, task_spec=infos["task_spec"], task_name=infos["task_name"],
                 iterations=int(infos.get("onnx_iterations", 0)), train_command=command)
     ckpt["actor_state_dict"] = actor.state_dict()
-    if args.critic:
+    if args.critic and not args.hidden:
         ckpt["critic_state_dict"] = torch.load(args.critic, map_location="cpu", weights_only=False)["critic_state_dict"]
     infos["train_command"] = command
     infos["distill"] = figures

@@ -100,6 +100,7 @@ class PlannerConfig:
     sigma: float = 0.15  #: std of the knots' perturbation, normalized action units
     temperature: float = 1.0  #: of the score weights, in reward units
     crash_cost: float = 100.0  #: extra cost of a sample that crashes, in reward units
+    warm_start: int = 1  #: 1: seed each step's samples with the last plan, shifted; 0: plan afresh at every step
 
     def validate(self) -> None:
         for name in ("samples", "horizon", "knot"):
@@ -185,8 +186,9 @@ class Planner:
         best = np.tensordot(w, delta, axes=1)
         base = self.policy(obs[None])[0]
         action = base + best[0]
-        self.plan[:-1] = best[1:]
-        self.plan[-1] = 0.0
+        if cfg.warm_start:
+            self.plan[:-1] = best[1:]
+            self.plan[-1] = 0.0
         stats = {"gain": float(r.max() - r[0]), "ess": float(1.0 / np.sum(w * w)), "nominal": float(r[0])}
         return action.astype(np.float32), base, stats
 
@@ -206,12 +208,13 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
     lap_times: list[float] = []
     last_laps, t_gate0 = 0, None
     crash = False
-    gains = []
+    gains, ess = [], []
     for k in range(steps):
         snap = runner.snapshot(0)
         obs = runner.observations()[0].copy()
         action, base, st = planner.act(snap, obs)
         gains.append(st["gain"])
+        ess.append(st["ess"])
         if dataset is not None:
             dataset.append((obs, action, base, snap.time, snap.next_gate))
         flown = action
@@ -237,6 +240,7 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
         "first_lap_s": None if math.isnan(s.first_lap_time) else s.first_lap_time,
         "crashed": crash,
         "mean_gain": float(np.mean(gains)) if gains else 0.0,
+        "mean_ess": float(np.mean(ess)) if ess else 0.0,
     }
 
 
