@@ -209,6 +209,7 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
     last_laps, t_gate0 = 0, None
     crash = False
     gains, ess = [], []
+    gate_times: list[float] = []
     for k in range(steps):
         snap = runner.snapshot(0)
         obs = runner.observations()[0].copy()
@@ -222,6 +223,8 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
             flown = base if student is None else student(obs[None])[0]
         runner.step(np.ascontiguousarray(flown[None], dtype=np.float32))
         s = runner.snapshot(0)
+        if s.gates_passed > len(gate_times):
+            gate_times.append(round(s.time, 3))
         if s.laps > last_laps:
             last_laps = s.laps
             if log:
@@ -241,6 +244,7 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
         "crashed": crash,
         "mean_gain": float(np.mean(gains)) if gains else 0.0,
         "mean_ess": float(np.mean(ess)) if ess else 0.0,
+        "gate_times_s": gate_times,
     }
 
 
