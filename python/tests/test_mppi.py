@@ -102,7 +102,7 @@ def test_planned_dataset_distils_into_a_policy(tmp_path, capsys):
 
 def test_distill_refuses_what_is_not_a_dataset(tmp_path):
     bad = tmp_path / "bad.npz"
-    np.savez(bad, obs=np.zeros((3, 72), np.float32))
+    np.savez(bad, obs=np.zeros((3, 72), np.float32), action=np.zeros((3, 12), np.float32))
     with pytest.raises(ValueError, match="not a slung_train.mppi dataset"):
         distill.load_datasets([str(bad)])
 

@@ -15,6 +15,10 @@
 //! Each env's RNG is seeded by `(seed, env id)`; envs are split into fixed chunks, each stepped
 //! by one rayon task with its own scratch, so no result depends on scheduling.
 //!
+//! [`VecEnv::snapshot`] copies one env's whole simulation (state and episode bookkeeping) and
+//! [`VecEnv::restore`] puts it into any env of the same task, which then steps on bit for bit as
+//! the original: what a sampling planner or a replay needs.
+//!
 //! ```
 //! use slung_tasks::{ResetMode, Task};
 //! use slung_vecenv::{VecEnv, VecEnvConfig};
