@@ -69,6 +69,8 @@ def test_scores_rank_a_crash_below_the_policy(tmp_path):
 def test_planner_settings_are_checked():
     with pytest.raises(ValueError, match="samples must be >= 1"):
         mppi.PlannerConfig(samples=0).validate()
+    with pytest.raises(ValueError, match="iterations must be >= 1"):
+        mppi.PlannerConfig(iterations=0).validate()
     with pytest.raises(ValueError, match="sigma must be finite and > 0"):
         mppi.PlannerConfig(sigma=float("nan")).validate()
     with pytest.raises(SystemExit):

@@ -101,9 +101,10 @@ class PlannerConfig:
     temperature: float = 1.0  #: of the score weights, in reward units
     crash_cost: float = 100.0  #: extra cost of a sample that crashes, in reward units
     warm_start: int = 1  #: 1: seed each step's samples with the last plan, shifted; 0: plan afresh at every step
+    iterations: int = 1  #: MPPI updates of the plan per control step, each from the one before
 
     def validate(self) -> None:
-        for name in ("samples", "horizon", "knot"):
+        for name in ("samples", "horizon", "knot", "iterations"):
             if getattr(self, name) < 1:
                 raise ValueError(f"planner {name} must be >= 1, got {getattr(self, name)}")
         if self.tail < 0:
@@ -177,19 +178,22 @@ class Planner:
     def act(self, snap, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
         """The planned action at `snap` (whose observation is `obs`), the policy's own, and stats."""
         cfg = self.cfg
-        noise = _smooth_noise(self.rng, cfg, self.policy.act_dim)
-        delta = self.plan[None] + noise
-        delta[0] = self.plan
-        r = self.scores(snap, delta)
-        w = np.exp((r - r.max()) / cfg.temperature)
-        w /= w.sum()
-        best = np.tensordot(w, delta, axes=1)
+        best, gain = self.plan, 0.0
+        for _ in range(cfg.iterations):
+            noise = _smooth_noise(self.rng, cfg, self.policy.act_dim)
+            delta = best[None] + noise
+            delta[0] = best
+            r = self.scores(snap, delta)
+            w = np.exp((r - r.max()) / cfg.temperature)
+            w /= w.sum()
+            best = np.tensordot(w, delta, axes=1).astype(np.float32)
+            gain += float(r.max() - r[0])
         base = self.policy(obs[None])[0]
         action = base + best[0]
         if cfg.warm_start:
             self.plan[:-1] = best[1:]
             self.plan[-1] = 0.0
-        stats = {"gain": float(r.max() - r[0]), "ess": float(1.0 / np.sum(w * w)), "nominal": float(r[0])}
+        stats = {"gain": gain, "ess": float(1.0 / np.sum(w * w)), "nominal": float(r[0])}
         return action.astype(np.float32), base, stats
 
 
