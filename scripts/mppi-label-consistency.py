@@ -12,13 +12,11 @@ noise), carried against fresh plan, and planned against the policy's own action.
 
 from __future__ import annotations
 
-import os
-import tempfile
-
 import numpy as np
 
 import slung
 from slung_train import mppi
+from slung_train.onnx_import import task_file
 
 POLICY = "policies/race3.onnx"
 CRITIC = "policies/checkpoints/race3an-03_model_400.pt"
@@ -26,15 +24,11 @@ CRITIC = "policies/checkpoints/race3an-03_model_400.pt"
 
 def main() -> np.ndarray:
     pol = mppi.NumpyPolicy(POLICY)
-    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as fh:
-        fh.write(pol.task_spec)
-    try:
-        cfg = mppi.PlannerConfig(samples=256, horizon=50, knot=10, sigma=0.3, tail=25)
-        planner = mppi.Planner(pol, fh.name, cfg, seed=0, critic=mppi.load_critic(CRITIC))
-        starts = slung.VecEnv(fh.name, num_envs=1, seed=100, threads=1, mode="eval", auto_reset=False)
-        run = slung.VecEnv(fh.name, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
-    finally:
-        os.unlink(fh.name)
+    cfg = mppi.PlannerConfig(samples=256, horizon=50, knot=10, sigma=0.3, tail=25)
+    with task_file(pol.task_spec) as task:
+        planner = mppi.Planner(pol, task, cfg, seed=0, critic=mppi.load_critic(CRITIC))
+        starts = slung.VecEnv(task, num_envs=1, seed=100, threads=1, mode="eval", auto_reset=False)
+        run = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
     run.restore(0, starts.snapshot(0))
     kept = []
     for k in range(300):

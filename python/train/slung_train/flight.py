@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import tomllib
 
 import numpy as np
@@ -33,6 +32,7 @@ import onnx
 from onnx.reference import ReferenceEvaluator
 
 import slung
+from slung_train.onnx_import import task_file
 
 
 
@@ -59,23 +59,16 @@ def _gate_frame(obs: np.ndarray):
 def fly(policy_path: str, task: str | None, episodes: int, seed: int, seconds: float | None) -> dict:
     """Rolls out the policy and returns the figures described in the module doc."""
     act, meta = _policy(policy_path)
-    tmp = None
     if task is None:
         text = meta.get("slung.task")
         if text is None:
             raise ValueError(f"{policy_path} has no `slung.task` metadata; pass --task")
-        tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False)
-        tmp.write(text)
-        tmp.close()
-        task = tmp.name
         cfg = tomllib.loads(text)
+        with task_file(text) as path:
+            env = slung.VecEnv(path, num_envs=episodes, seed=seed, threads=1, mode="eval", auto_reset=False)
     else:
         cfg = tomllib.loads(open(task).read()) if task.endswith(".toml") else {}
-    try:
         env = slung.VecEnv(task, num_envs=episodes, seed=seed, threads=1, mode="eval", auto_reset=False)
-    finally:
-        if tmp is not None:
-            os.unlink(tmp.name)
     n = env.num_actions // 4
     if env.num_obs < 15 + 15 * n:
         raise ValueError(f"{policy_path}: observation of {env.num_obs} values is not a race layout")

@@ -26,18 +26,18 @@ the graph's exact arithmetic in float32.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import sys
-import tempfile
 import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 import slung
-from slung_train.onnx_import import NORMALIZER_EPS, read_policy
+from slung_train.onnx_import import NORMALIZER_EPS, read_policy, task_file
 
 
 class NumpyMLP:
@@ -209,8 +209,7 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
     runner.restore(0, start)
     planner.reset_plan()
     steps = int(round(seconds / runner.control_dt))
-    lap_times: list[float] = []
-    last_laps, t_gate0 = 0, None
+    last_laps = 0
     crash = False
     gains, ess = [], []
     gate_times: list[float] = []
@@ -277,14 +276,8 @@ def main(argv: list[str] | None = None) -> dict:
     if args.episodes < 1 or args.first < 0 or not args.seconds > 0:
         ap.error("--episodes must be >= 1, --first >= 0 and --seconds > 0")
     policy = NumpyPolicy(args.policy)
-    tmp = None
-    task = args.task
-    if task is None:
-        tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False)
-        tmp.write(policy.task_spec)
-        tmp.close()
-        task = tmp.name
-    try:
+    spec = contextlib.nullcontext(args.task) if args.task else task_file(policy.task_spec)
+    with spec as task:
         critic = load_critic(args.critic) if args.critic else None
         planner = Planner(policy, args.plan_task or task, cfg, seed=args.seed, critic=critic,
                           plan_training=args.plan_task is not None)
@@ -305,9 +298,6 @@ def main(argv: list[str] | None = None) -> dict:
             print(json.dumps(fig), flush=True)
             if args.dataset:
                 save_dataset(args.dataset, dataset, episodes)
-    finally:
-        if tmp is not None:
-            os.unlink(tmp.name)
     firsts = [f["first_lap_s"] for f in episodes if f["first_lap_s"] is not None]
     out = {
         "policy": args.policy,

@@ -23,9 +23,11 @@ anything else is refused with a `ValueError` naming what differs.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -41,6 +43,18 @@ NORMALIZER_COUNT = 100_000_000
 
 #: rsl-rl's `EmpiricalNormalization` default epsilon, added to the std in the exported graph.
 NORMALIZER_EPS = 1e-2
+
+
+@contextlib.contextmanager
+def task_file(spec: str) -> Iterator[str]:
+    """The path of a temporary `.toml` file holding the task TOML `spec` (a policy's
+    `slung.task` metadata), for `slung.VecEnv`, which loads tasks by name or file; removed on exit."""
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as fh:
+        fh.write(spec)
+    try:
+        yield fh.name
+    finally:
+        os.unlink(fh.name)
 
 
 def _metadata(model: onnx.ModelProto) -> dict[str, str]:
