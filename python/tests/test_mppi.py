@@ -75,6 +75,23 @@ def test_planner_settings_are_checked():
         mppi.PlannerConfig(sigma=float("nan")).validate()
     with pytest.raises(SystemExit):
         mppi.main([RACE3, "--policy-share", "1.5"])
+    with pytest.raises(ValueError, match="antithetic must be 0 or 1"):
+        mppi.PlannerConfig(antithetic=2).validate()
+
+
+def test_antithetic_perturbations_come_in_opposite_pairs():
+    """With `antithetic`, sample i and sample i + m are ±z (m = (samples - 1) // 2), so their
+    plain mean is zero; sample 0 (the unperturbed mean) stays zero, and the odd one out is drawn."""
+    cfg = mppi.PlannerConfig(samples=8, horizon=20, knot=5, sigma=0.3, antithetic=1)
+    z = mppi._smooth_noise(np.random.default_rng(0), cfg, 4)
+    m = 3
+    assert z.shape == (8, 20, 4)
+    assert np.all(z[0] == 0.0)
+    np.testing.assert_array_equal(z[1 + m:1 + 2 * m], -z[1:1 + m])
+    assert np.abs(z[1:1 + 2 * m].sum(axis=0)).max() < 1e-6
+    assert np.abs(z[7]).max() > 0.0
+    plain = mppi._smooth_noise(np.random.default_rng(0), mppi.PlannerConfig(samples=8, horizon=20, knot=5, sigma=0.3), 4)
+    assert np.abs(plain[1:7].sum(axis=0)).max() > 1e-3
 
 
 def test_planned_dataset_distils_into_a_policy(tmp_path, capsys):

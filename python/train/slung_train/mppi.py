@@ -102,8 +102,11 @@ class PlannerConfig:
     crash_cost: float = 100.0  #: extra cost of a sample that crashes, in reward units
     warm_start: int = 1  #: 1: seed each step's samples with the last plan, shifted; 0: plan afresh at every step
     iterations: int = 1  #: MPPI updates of the plan per control step, each from the one before
+    antithetic: int = 0  #: 1: the perturbations come in pairs ±z, so their plain mean is zero
 
     def validate(self) -> None:
+        if self.antithetic not in (0, 1):
+            raise ValueError(f"planner antithetic must be 0 or 1, got {self.antithetic}")
         for name in ("samples", "horizon", "knot", "iterations"):
             if getattr(self, name) < 1:
                 raise ValueError(f"planner {name} must be >= 1, got {getattr(self, name)}")
@@ -121,6 +124,9 @@ def _smooth_noise(rng: np.random.Generator, cfg: PlannerConfig, act_dim: int) ->
     """(samples, horizon, act_dim) perturbations: Gaussian knots, linearly interpolated."""
     knots = cfg.horizon // cfg.knot + 2
     z = rng.normal(0.0, cfg.sigma, size=(cfg.samples, knots, act_dim)).astype(np.float32)
+    if cfg.antithetic:
+        m = (cfg.samples - 1) // 2  # sample 0 is the unperturbed mean; an odd one out stays drawn
+        z[1 + m:1 + 2 * m] = -z[1:1 + m]
     t = np.arange(cfg.horizon, dtype=np.float32) / cfg.knot
     i0 = np.floor(t).astype(int)
     f = (t - i0)[None, :, None]

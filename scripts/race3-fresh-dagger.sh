@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# race3: DAgger with state-determined labels (docs/race.md, "Fresh plans around a fast policy").
+# The expert is MPPI planning afresh at every step (--warm-start 0, one update) around the fast
+# but crash-prone distilled policy bc4 (policies/checkpoints/race3-bc4.onnx), so its label is a
+# function of the state alone. Round 0: the expert flies 16 flights of 14 s. Round k >= 1: the
+# student fs_k flies (all steps in 8 flights, half in 8 more) and the expert labels every state.
+# After each round fs_{k+1} is fitted (from bc4) to all fs datasets so far and evaluated (20
+# episodes, seed 0). Resumable: a round whose datasets exist is not collected again.
+# Usage: scripts/race3-fresh-dagger.sh FIRST_ROUND LAST_ROUND
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$here"
+py="${PY:-$HOME/.cache/slung/venv/bin/python}"
+slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"
+out="${OUT:-runs/fp}"
+expert="${EXPERT:-policies/checkpoints/race3-bc4.onnx}"
+critic="${CRITIC:-policies/checkpoints/race3an-03_model_400.pt}"
+mkdir -p "$out"
+export PYTHONPATH="$here/python/train" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+plan=(--critic "$critic" --samples 256 --horizon 50 --knot 10 --sigma 0.3 --tail 25 --seconds 14
+      --warm-start 0 --iterations 1)
+first="${1:?first round}"; last="${2:?last round}"
+for ((k = first; k <= last; k++)); do
+  a="$out/f${k}a.npz"; b="$out/f${k}b.npz"
+  if ((k == 0)); then
+    sa=(); sb=()
+  else
+    student="$out/fs$k.onnx"
+    [[ -f "$student" ]] || { echo "missing $student" >&2; exit 1; }
+    sa=(--student "$student" --policy-share 1.0); sb=(--student "$student" --policy-share 0.5)
+  fi
+  pids=()
+  [[ -f "$a" ]] || { "$py" -m slung_train.mppi "$expert" "${plan[@]}" "${sa[@]}" --episodes 8 --seed $((2000 + 10 * k)) \
+      --dataset "$a.part.npz" --json "$out/f${k}a.json" > "$out/f${k}a.log" 2>&1 && mv "$a.part.npz" "$a" & pids+=($!); }
+  [[ -f "$b" ]] || { "$py" -m slung_train.mppi "$expert" "${plan[@]}" "${sb[@]}" --episodes 8 --seed $((2001 + 10 * k)) \
+      --dataset "$b.part.npz" --json "$out/f${k}b.json" > "$out/f${k}b.log" 2>&1 && mv "$b.part.npz" "$b" & pids+=($!); }
+  for p in "${pids[@]}"; do wait "$p"; done
+  next="$out/fs$((k + 1)).onnx"
+  "$py" -m slung_train.distill "$expert" $(ls "$out"/f*.npz | grep -v part) --keep-crashed --crash-cut "${CRASH_CUT:-0.2}" --epochs 40 \
+      --out "$next" > "$out/fs$((k + 1)).log" 2>&1
+  "$slung" eval --policy "$next" --episodes 20 --json "$out/fs$((k + 1))_eval.json" | tail -1 \
+      | sed "s|^|fs$((k + 1)): |" | tee -a "$out/dagger.log"
+done
