@@ -46,7 +46,8 @@ def test_one_sample_flies_the_policy_itself(tmp_path):
     assert fig["steps"] == 30 and not fig["crashed"] and fig["mean_gain"] == 0.0
     plain = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
     plain.restore(0, start)
-    for k, (obs, action, base, t, gate) in enumerate(data):
+    for k, (obs, action, base, t, gate, nominal_crashed) in enumerate(data):
+        assert not nominal_crashed
         np.testing.assert_array_equal(obs, plain.observations()[0])
         np.testing.assert_array_equal(action, base)
         assert t == pytest.approx(k * 0.02) and gate == plain.snapshot(0).next_gate
@@ -104,6 +105,7 @@ def test_planned_dataset_distils_into_a_policy(tmp_path, capsys):
     with np.load(data) as d:
         assert d["obs"].shape == (30, 72) and d["action"].shape == (30, 12)
         assert list(np.unique(d["episode"])) == [0, 1] and not d["crashed"].any()
+        assert d["nominal_crashed"].shape == (30,) and not d["nominal_crashed"].any()  # the policy hovers safely
         assert np.abs(d["action"] - d["policy_action"]).max() > 0  # the planner did change something
     assert json.loads((tmp_path / "f.json").read_text())["planner"]["samples"] == 8
     fig = distill.main([RACE3, str(data), "--out", str(tmp_path / "bc.onnx"), "--epochs", "40", "--val", "0",
@@ -117,6 +119,28 @@ def test_planned_dataset_distils_into_a_policy(tmp_path, capsys):
 
     actor, infos = load_checkpoint(tmp_path / "bc.pt")
     assert infos["distill"]["steps"] == 30 and "slung_train.distill" in infos["train_command"]
+
+
+def test_danger_only_keeps_the_policy_where_its_own_flight_is_safe(tmp_path):
+    """`--danger-only`: the target is the planned action where the unperturbed sample crashed,
+    the policy's own elsewhere; a dataset without `nominal_crashed` is refused."""
+    n = 6
+    rng = np.random.default_rng(0)
+    fields = dict(obs=rng.normal(size=(n, 72)).astype(np.float32), action=rng.normal(size=(n, 12)).astype(np.float32),
+                  policy_action=rng.normal(size=(n, 12)).astype(np.float32), time=np.arange(n) * 0.02,
+                  next_gate=np.zeros(n, np.int64), episode=np.zeros(n, np.int64), crashed=np.zeros(n, np.uint8))
+    old = tmp_path / "old.npz"
+    np.savez(old, **fields)
+    with pytest.raises(ValueError, match="no nominal_crashed"):
+        distill.load_datasets([str(old)], danger_only=True)
+    new = tmp_path / "new.npz"
+    danger = np.array([0, 1, 0, 0, 1, 0], np.uint8)
+    np.savez(new, **fields, nominal_crashed=danger)
+    got = distill.load_datasets([str(new)], danger_only=True)["action"]
+    np.testing.assert_allclose(got[danger == 1], fields["action"][danger == 1], rtol=1e-6, atol=1e-6)
+    np.testing.assert_array_equal(got[danger == 0], fields["policy_action"][danger == 0])
+    half = distill.load_datasets([str(new)], label_scale=0.5)["action"]
+    np.testing.assert_allclose(half, 0.5 * (fields["action"] + fields["policy_action"]), rtol=1e-6)
 
 
 def test_distill_refuses_what_is_not_a_dataset(tmp_path):

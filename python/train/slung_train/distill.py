@@ -39,11 +39,14 @@ from slung_train.onnx_import import checkpoint_from_onnx, model_cfgs
 
 
 def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: float = 1.0,
-                  label_scale: float = 1.0) -> dict[str, np.ndarray]:
+                  label_scale: float = 1.0, danger_only: bool = False) -> dict[str, np.ndarray]:
     """The steps of the `mppi` datasets at `paths`, concatenated, with a global `episode` index.
     Crashed episodes are dropped, or with `keep_crashed` only their last `crash_cut_s` seconds.
     The `action` targets are `policy_action + label_scale × (planned − policy_action)`: 1 is the
-    planner's action, 0 the planned-around policy's own, between them part of the way."""
+    planner's action, 0 the planned-around policy's own, between them part of the way. With
+    `danger_only` the target is the policy's own action wherever the planner's unperturbed sample
+    did not crash (`nominal_crashed` 0): only the corrections that avoid a crash are fitted, not
+    the sampling noise elsewhere."""
     if not math.isfinite(label_scale):
         raise ValueError(f"label scale must be finite, got {label_scale}")
     parts: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "episode")}
@@ -53,6 +56,9 @@ def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: flo
             missing = {"obs", "action", "policy_action", "episode", "crashed", "time"} - set(d.files)
             if missing:
                 raise ValueError(f"{p}: not a slung_train.mppi dataset (missing {sorted(missing)})")
+            if danger_only and "nominal_crashed" not in d.files:
+                raise ValueError(f"{p}: has no nominal_crashed (planned before it was recorded); "
+                                 "--danger-only needs it")
             ep, crashed, t = d["episode"], d["crashed"].astype(bool), d["time"]
             keep = ~crashed
             if keep_crashed:
@@ -61,7 +67,10 @@ def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: flo
                     keep |= m & (t < t[m].max() - crash_cut_s)
             parts["obs"].append(d["obs"][keep].astype(np.float32))
             base = d["policy_action"][keep].astype(np.float32)
-            parts["action"].append(base + np.float32(label_scale) * (d["action"][keep].astype(np.float32) - base))
+            scale = np.full((int(keep.sum()), 1), label_scale, np.float32)
+            if danger_only:
+                scale *= d["nominal_crashed"][keep].astype(np.float32)[:, None]
+            parts["action"].append(base + scale * (d["action"][keep].astype(np.float32) - base))
             parts["episode"].append(ep[keep] + offset)
             offset += int(ep.max()) + 1 if len(ep) else 0
     out = {k: np.concatenate(v) if v else np.zeros((0,)) for k, v in parts.items()}
@@ -164,10 +173,15 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--crash-cut", type=float, default=1.0, help="seconds cut before a crash [s]")
     ap.add_argument("--label-scale", type=float, default=1.0,
                     help="targets part of the way from the policy's own action to the planned one (1: the planned)")
+    ap.add_argument("--danger-only", action="store_true",
+                    help="targets the policy's own action wherever the planner's unperturbed sample did not crash")
     ap.add_argument("--critic", help="checkpoint whose critic goes into OUT.pt (same hidden sizes)")
     ap.add_argument("--hidden", type=int, nargs="+", help="fit a fresh MLP of these hidden sizes (the init's normalizer)")
     args = ap.parse_args(argv)
-    data = load_datasets(args.datasets, args.keep_crashed, args.crash_cut, args.label_scale)
+    try:
+        data = load_datasets(args.datasets, args.keep_crashed, args.crash_cut, args.label_scale, args.danger_only)
+    except ValueError as e:
+        ap.error(str(e))
     actor, ckpt, figures = fit(args.init, data, epochs=args.epochs, lr=args.lr, batch=args.batch, val=args.val,
                                seed=args.seed, hidden=args.hidden)
     infos = ckpt["infos"][INFOS_KEY]

@@ -158,10 +158,11 @@ class Planner:
     def reset_plan(self) -> None:
         self.plan[:] = 0.0
 
-    def scores(self, snap, delta: np.ndarray) -> np.ndarray:
+    def scores(self, snap, delta: np.ndarray, crashed_out: np.ndarray | None = None) -> np.ndarray:
         """Score of each sample from `snap` with perturbations `delta` (samples, H, A): the
         discounted sum of its rewards, plus the critic's value of its last state (when a critic
-        is given and the sample did not crash), minus `crash_cost` if it crashed."""
+        is given and the sample did not crash), minus `crash_cost` if it crashed. Which samples
+        crashed is written into `crashed_out` (samples,) when given."""
         env, cfg = self.env, self.cfg
         if self.plan_training:
             snap = snap.with_training(True)
@@ -179,17 +180,23 @@ class Planner:
             crashed |= env.terminated().astype(bool)
         if self.critic is not None:
             ret += disc * np.where(crashed, 0.0, self.critic(env.observations())[:, 0])
+        if crashed_out is not None:
+            crashed_out[:] = crashed
         return ret - cfg.crash_cost * crashed
 
     def act(self, snap, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
         """The planned action at `snap` (whose observation is `obs`), the policy's own, and stats."""
         cfg = self.cfg
         best, gain = self.plan, 0.0
-        for _ in range(cfg.iterations):
+        crashed = np.zeros(cfg.samples, bool)
+        nominal_crashed = False
+        for it in range(cfg.iterations):
             noise = _smooth_noise(self.rng, cfg, self.policy.act_dim)
             delta = best[None] + noise
             delta[0] = best
-            r = self.scores(snap, delta)
+            r = self.scores(snap, delta, crashed)
+            if it == 0:
+                nominal_crashed = bool(crashed[0])
             w = np.exp((r - r.max()) / cfg.temperature)
             w /= w.sum()
             best = np.tensordot(w, delta, axes=1).astype(np.float32)
@@ -199,7 +206,8 @@ class Planner:
         if cfg.warm_start:
             self.plan[:-1] = best[1:]
             self.plan[-1] = 0.0
-        stats = {"gain": gain, "ess": float(1.0 / np.sum(w * w)), "nominal": float(r[0])}
+        stats = {"gain": gain, "ess": float(1.0 / np.sum(w * w)), "nominal": float(r[0]),
+                 "nominal_crashed": nominal_crashed}
         return action.astype(np.float32), base, stats
 
 
@@ -226,7 +234,7 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
         gains.append(st["gain"])
         ess.append(st["ess"])
         if dataset is not None:
-            dataset.append((obs, action, base, snap.time, snap.next_gate))
+            dataset.append((obs, action, base, snap.time, snap.next_gate, st["nominal_crashed"]))
         flown = action
         if policy_share > 0 and rng.random() < policy_share:
             flown = base if student is None else student(obs[None])[0]
@@ -325,12 +333,15 @@ def main(argv: list[str] | None = None) -> dict:
 def save_dataset(path: str, dataset: list, episodes: list[dict]) -> None:
     """Writes the visited steps (atomically) as .npz: `obs` (N, obs_dim), `action` (planned),
     `policy_action` (the policy's own), `time` [s since the episode start], `next_gate`,
-    `episode` (index into `episodes`), `crashed` (1 for the steps of episodes that crashed)."""
-    obs, act, base, t, gate = (np.stack(c) for c in zip(*dataset))
+    `episode` (index into `episodes`), `crashed` (1 for the steps of episodes that crashed),
+    `nominal_crashed` (1 where the first update's unperturbed sample, the plan carried in or,
+    planning afresh, the policy alone, crashed within the horizon)."""
+    obs, act, base, t, gate, nom = (np.stack(c) for c in zip(*dataset))
     ep = np.concatenate([np.full(f["steps"], i) for i, f in enumerate(episodes)])
     crashed = np.array([episodes[i]["crashed"] for i in ep], np.uint8)
     tmp = path + ".tmp.npz"
-    np.savez(tmp, obs=obs, action=act, policy_action=base, time=t, next_gate=gate, episode=ep, crashed=crashed)
+    np.savez(tmp, obs=obs, action=act, policy_action=base, time=t, next_gate=gate, episode=ep, crashed=crashed,
+             nominal_crashed=nom.astype(np.uint8))
     os.replace(tmp, path)
 
 
