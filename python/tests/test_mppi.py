@@ -67,6 +67,36 @@ def test_scores_rank_a_crash_below_the_policy(tmp_path):
     assert r[0] > 0 and r[1] < r[0] - 100.0
 
 
+def test_danger_average_replans_only_where_the_policy_alone_crashes(tmp_path, monkeypatch):
+    """`danger_average` K: where the unperturbed sample crashes the plan is the mean of K
+    updates (K × `iterations` scorings), elsewhere one; `nominal_crashed` says which."""
+    pol = mppi.NumpyPolicy(RACE3)
+    task = _task_file(tmp_path, pol)
+    planner = mppi.Planner(pol, task, mppi.PlannerConfig(samples=4, horizon=5, tail=0, warm_start=0,
+                                                         iterations=2, danger_average=3))
+    start = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
+    snap, obs = start.snapshot(0), start.observations()[0]
+    calls = []
+    real = planner.scores
+
+    def scores(snap, delta, crashed_out=None, nominal_crashes=False):
+        calls.append(1)
+        r = real(snap, delta, crashed_out)
+        if crashed_out is not None:
+            crashed_out[0] = nominal_crashes
+        return r
+
+    monkeypatch.setattr(planner, "scores", scores)
+    _, _, st = planner.act(snap, obs)
+    assert len(calls) == 2 and not st["nominal_crashed"]
+    calls.clear()
+    monkeypatch.setattr(planner, "scores", lambda s, d, c=None: scores(s, d, c, nominal_crashes=True))
+    _, _, st = planner.act(snap, obs)
+    assert len(calls) == 6 and st["nominal_crashed"]
+    with pytest.raises(ValueError, match="danger_average must be >= 1"):
+        mppi.PlannerConfig(danger_average=0).validate()
+
+
 def test_planner_settings_are_checked():
     with pytest.raises(ValueError, match="samples must be >= 1"):
         mppi.PlannerConfig(samples=0).validate()

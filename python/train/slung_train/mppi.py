@@ -103,11 +103,12 @@ class PlannerConfig:
     warm_start: int = 1  #: 1: seed each step's samples with the last plan, shifted; 0: plan afresh at every step
     iterations: int = 1  #: MPPI updates of the plan per control step, each from the one before
     antithetic: int = 0  #: 1: the perturbations come in pairs ±z, so their plain mean is zero
+    danger_average: int = 1  #: where the unperturbed sample crashes, average this many independent plans
 
     def validate(self) -> None:
         if self.antithetic not in (0, 1):
             raise ValueError(f"planner antithetic must be 0 or 1, got {self.antithetic}")
-        for name in ("samples", "horizon", "knot", "iterations"):
+        for name in ("samples", "horizon", "knot", "iterations", "danger_average"):
             if getattr(self, name) < 1:
                 raise ValueError(f"planner {name} must be >= 1, got {getattr(self, name)}")
         if self.tail < 0:
@@ -184,10 +185,12 @@ class Planner:
             crashed_out[:] = crashed
         return ret - cfg.crash_cost * crashed
 
-    def act(self, snap, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
-        """The planned action at `snap` (whose observation is `obs`), the policy's own, and stats."""
+    def _update(self, snap, start: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, bool]:
+        """`iterations` MPPI updates of the plan `start` at `snap`: the new plan, the summed gain
+        of the best sample over the unperturbed one, the last update's weights and scores, and
+        whether the first update's unperturbed sample crashed."""
         cfg = self.cfg
-        best, gain = self.plan, 0.0
+        best, gain = start, 0.0
         crashed = np.zeros(cfg.samples, bool)
         nominal_crashed = False
         for it in range(cfg.iterations):
@@ -201,6 +204,18 @@ class Planner:
             w /= w.sum()
             best = np.tensordot(w, delta, axes=1).astype(np.float32)
             gain += float(r.max() - r[0])
+        return best, gain, w, r, nominal_crashed
+
+    def act(self, snap, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+        """The planned action at `snap` (whose observation is `obs`), the policy's own, and stats.
+        Where the unperturbed sample crashed and `danger_average` > 1, the plan is the mean of
+        that many independent updates from the same start (less sampling noise where it matters)."""
+        cfg = self.cfg
+        start = self.plan.copy()
+        best, gain, w, r, nominal_crashed = self._update(snap, start)
+        if nominal_crashed and cfg.danger_average > 1:
+            plans = [best] + [self._update(snap, start)[0] for _ in range(cfg.danger_average - 1)]
+            best = np.mean(plans, axis=0).astype(np.float32)
         base = self.policy(obs[None])[0]
         action = base + best[0]
         if cfg.warm_start:
