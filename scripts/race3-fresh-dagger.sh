@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# race3: DAgger with state-determined labels (docs/race.md, "Fresh plans around a fast policy").
+# race3: DAgger with state-determined labels (docs/race.md, "Fresh plans around the distilled policy").
 # The expert is MPPI planning afresh at every step (--warm-start 0, one update) around the fast
 # but crash-prone distilled policy bc4 (policies/checkpoints/race3-bc4.onnx), so its label is a
 # function of the state alone. Round 0: the expert flies 16 flights of 14 s. Round k >= 1: the
