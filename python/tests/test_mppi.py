@@ -46,8 +46,9 @@ def test_one_sample_flies_the_policy_itself(tmp_path):
     assert fig["steps"] == 30 and not fig["crashed"] and fig["mean_gain"] == 0.0
     plain = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
     plain.restore(0, start)
-    for k, (obs, action, base, t, gate, nominal_crashed) in enumerate(data):
+    for k, (obs, action, base, t, gate, nominal_crashed, flown) in enumerate(data):
         assert not nominal_crashed
+        np.testing.assert_array_equal(flown, action)
         np.testing.assert_array_equal(obs, plain.observations()[0])
         np.testing.assert_array_equal(action, base)
         assert t == pytest.approx(k * 0.02) and gate == plain.snapshot(0).next_gate
@@ -192,3 +193,49 @@ def test_distill_into_a_fresh_network_keeps_the_normalizer(tmp_path):
     assert fig["val_steps"] == 16 and fig["train_loss_initial"] > 0
     with pytest.raises(ValueError, match="hidden sizes"):
         distill.fit(RACE3, data, epochs=1, lr=1e-3, batch=16, val=0.0, seed=0, hidden=[0])
+
+
+def test_previous_actions_are_the_flown_ones_of_the_step_before():
+    """Zeros at each episode's first step, then the step before's flown action, clipped."""
+    flown = np.array([[2.0, -0.5], [0.1, -3.0], [0.3, 0.4], [0.5, 0.6], [0.7, 0.8]], np.float32)
+    data = {"action": flown + 1, "flown": flown, "episode": np.array([0, 0, 0, 1, 1])}
+    want = np.array([[0, 0], [1, -0.5], [0.1, -1], [0, 0], [0.5, 0.6]], np.float32)
+    np.testing.assert_array_equal(distill.previous_actions(data), want)
+    del data["flown"]  # recorded before `flown_action`: the planned action was flown
+    np.testing.assert_array_equal(distill.previous_actions(data)[1], [1, 0.5])
+
+
+def test_planner_around_a_policy_on_a_task_that_observes_the_previous_action(tmp_path):
+    """The planner's policy reads its own prefix of a task with extra observation terms; the
+    dataset records the longer observation, whose tail is the action flown at the step before,
+    and the flown actions. Distilled with `--previous-action`, the grown init computes exactly
+    what the policy did (same initial loss as the policy on its own observations), and the
+    written policy observes the term: its task builds an env with the longer observation."""
+    pol = mppi.NumpyPolicy(RACE3)
+    task = tmp_path / "task.toml"
+    task.write_text(pol.task_spec + distill.PREVIOUS_ACTION_TOML)
+    data = tmp_path / "d.npz"
+    mppi.main([RACE3, "--task", str(task), "--episodes", "1", "--seconds", "0.2", "--samples", "4", "--horizon", "5",
+               "--tail", "2", "--dataset", str(data)])
+    with np.load(data) as d:
+        obs, flown, planned, base = d["obs"], d["flown_action"], d["action"], d["policy_action"]
+    assert obs.shape == (10, 84) and flown.shape == (10, 12)
+    np.testing.assert_array_equal(flown, planned)
+    np.testing.assert_array_equal(obs[0, 72:], 0.0)
+    np.testing.assert_allclose(obs[1:, 72:], np.clip(flown[:-1], -1, 1), atol=1e-7)
+    np.testing.assert_allclose(base, pol(obs[:, :72]), atol=1e-6)
+
+    plain = {"obs": obs[:, :72], "action": planned, "flown": flown, "episode": np.zeros(10, int)}
+    _, ckpt, fig = distill.fit(RACE3, plain, epochs=1, lr=1e-9, batch=10, val=0.0, seed=0, previous_action=True,
+                               log=lambda m: None)
+    want = float(((np.clip(pol(obs[:, :72]), -1, 1) - np.clip(planned, -1, 1)) ** 2).mean())
+    assert fig["train_loss_initial"] == pytest.approx(want, rel=1e-5)
+    assert ckpt["infos"]["slung"]["obs_dim"] == 84
+    out = tmp_path / "pa.onnx"
+    distill.main([RACE3, str(data), "--out", str(out), "--epochs", "2", "--val", "0", "--previous-action"])
+    grown = mppi.NumpyPolicy(str(out))
+    assert grown.obs_dim == 84 and "previous_action = true" in grown.task_spec
+    env = slung.VecEnv(str(task), num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
+    assert env.num_obs == 84
+    with pytest.raises(SystemExit):
+        distill.main([RACE3, str(data), "--out", str(out), "--previous-action", "--critic", "x.pt"])

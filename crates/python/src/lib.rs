@@ -799,6 +799,14 @@ impl PySnapshot {
     fn training(&self) -> bool {
         self.0.episode.training
     }
+    /// The action of the latest control step as the env applied it (float32, clipped to
+    /// [-1, 1], `num_actions` values; zeros at the episode's start). Observed when the task has
+    /// `[observation] previous_action = true`.
+    #[getter]
+    fn previous_action<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
+        let n = (self.0.state.len() - 13) / 13;
+        PyArray1::from_slice(py, &self.0.episode.previous_action[..(4 * n).min(slung_tasks::PREVIOUS_ACTION_MAX)])
+    }
     /// A copy with `training` set as given, e.g. to plan an eval episode's continuation
     /// against the shrunk openings of a task with a training gate margin.
     fn with_training(&self, training: bool) -> PySnapshot {

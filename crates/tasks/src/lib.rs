@@ -35,5 +35,5 @@ pub use error::TaskError;
 pub use rng::Rng;
 pub use task::{
     builtin_toml, EpisodeState, ResetContext, ResetMode, StepOutcome, Task, TaskScratch,
-    Termination, BUILTIN_NAMES,
+    Termination, BUILTIN_NAMES, PREVIOUS_ACTION_MAX,
 };

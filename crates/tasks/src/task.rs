@@ -62,6 +62,9 @@ pub enum Termination {
     InvalidAction,
 }
 
+/// Capacity of [`EpisodeState::previous_action`]: actions of up to 8 quads.
+pub const PREVIOUS_ACTION_MAX: usize = 32;
+
 /// Per-env episode bookkeeping (small, `Copy`). Times are in seconds since the episode start;
 /// NaN where not yet reached.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,6 +103,9 @@ pub struct EpisodeState {
     pub quad_gate_contacts: u32,
     /// True for episodes started by a training reset (training-only margins apply).
     pub training: bool,
+    /// The action of the latest control step as applied (clipped to [−1, 1]; first 4 n
+    /// used), zeros at the episode's start; observed with `[observation] previous_action`.
+    pub previous_action: [f32; PREVIOUS_ACTION_MAX],
 }
 
 impl Default for EpisodeState {
@@ -122,6 +128,7 @@ impl Default for EpisodeState {
             proximity_events: 0,
             quad_gate_contacts: 0,
             training: false,
+            previous_action: [0.0; PREVIOUS_ACTION_MAX],
         }
     }
 }
@@ -201,6 +208,16 @@ impl Task {
         };
         config.validate()?;
         let model = Model::new(&config.system.spec()?)?;
+        if config.observation.previous_action && 4 * model.n() > PREVIOUS_ACTION_MAX {
+            return Err(TaskError::invalid(
+                "observation.previous_action",
+                format!(
+                    "supports at most {} quads, the system has {}",
+                    PREVIOUS_ACTION_MAX / 4,
+                    model.n()
+                ),
+            ));
+        }
         let toml =
             toml::to_string(&config).map_err(|e| TaskError::invalid("config", e.to_string()))?;
         let steps = |s: f64| (s / config.sim.control_dt).round().max(1.0) as u32;
@@ -301,11 +318,22 @@ impl Task {
             Kind::Race(_) => None,
         }
     }
-    /// Observation length.
+    /// Observation length: the task's own layout, then the extra terms of `[observation]`.
     pub fn obs_dim(&self) -> usize {
+        self.own_obs_dim() + self.extra_obs_dim()
+    }
+    /// Length of the task's own observation layout (hover or race), before the extra terms.
+    pub fn own_obs_dim(&self) -> usize {
         match &self.kind {
             Kind::Hover(_) => hover::obs_dim(self.model.n()),
             Kind::Race(b) => race::obs_dim_gates(self.model.n(), b.0.observe_gates),
+        }
+    }
+    fn extra_obs_dim(&self) -> usize {
+        if self.config.observation.previous_action {
+            self.act_dim()
+        } else {
+            0
         }
     }
     /// Action length, 4 n: per quad `[Ωx, Ωy, Ωz, thrust]` in [−1, 1].
@@ -428,6 +456,11 @@ impl Task {
     /// values never leave this function (they are written as 0).
     pub fn observe(&self, state: &[f64], ep: &EpisodeState, out: &mut [f32]) {
         let s = StateRef::new(state, self.model.layout());
+        let (own, extra) = out.split_at_mut(self.own_obs_dim());
+        if self.config.observation.previous_action {
+            extra[..self.act_dim()].copy_from_slice(&ep.previous_action[..self.act_dim()]);
+        }
+        let out = own;
         match &self.kind {
             Kind::Hover(h) => hover::observe(h, &self.model, &s, out),
             Kind::Race(b) => race::observe(
@@ -439,7 +472,7 @@ impl Task {
                 out,
             ),
         }
-        for v in out.iter_mut() {
+        for v in out.iter_mut().chain(extra.iter_mut()) {
             if !v.is_finite() {
                 *v = 0.0;
             }
@@ -480,6 +513,10 @@ impl Task {
             };
         }
         self.action_to_input(action, &mut scratch.input);
+        let m = action.len().min(PREVIOUS_ACTION_MAX);
+        for (p, a) in ep.previous_action[..m].iter_mut().zip(action) {
+            *p = a.clamp(-1.0, 1.0);
+        }
         let sim = &self.config.sim;
         let h = sim.control_dt / f64::from(sim.substeps);
         let layout = self.model.layout();

@@ -383,6 +383,53 @@ fn observing_two_gates_appends_the_gate_after_next() {
     assert!(err.contains("task.race.observe_gates"), "{err}");
 }
 
+/// `[observation] previous_action = true` appends the last applied action, clipped to [−1, 1],
+/// after the unchanged race layout: zeros at the start, and the step's action after each step.
+/// The switch also applies to hover, is written into the task's TOML only when on, and refuses
+/// unknown keys by name.
+#[test]
+fn previous_action_term_appends_the_applied_action() {
+    for name in ["race1", "race3", "hover3"] {
+        let base = slung_tasks::builtin_toml(name).unwrap();
+        let text = format!("{base}\n[observation]\nprevious_action = true\n");
+        let (own, with) = (
+            Task::from_toml_str(base, "own").unwrap(),
+            Task::from_toml_str(&text, "with").unwrap(),
+        );
+        assert!(!own.to_toml().contains("previous_action"));
+        assert!(with.to_toml().contains("previous_action = true"));
+        let (od, ad) = (own.obs_dim(), with.act_dim());
+        assert_eq!(with.obs_dim(), od + ad);
+        assert_eq!(with.own_obs_dim(), od);
+        let mut s = vec![0.0; with.state_dim()];
+        let mut ep = EpisodeState::default();
+        with.reset(ResetMode::Eval, &mut Rng::new(7, 0), &mut s, &mut ep);
+        let (mut o1, mut o2) = (vec![1.0f32; od], vec![1.0f32; od + ad]);
+        with.observe(&s, &ep, &mut o2);
+        assert!(o2[od..].iter().all(|&v| v == 0.0), "{name}: zeros at the start");
+        let mut scratch = with.scratch();
+        for k in 0..3 {
+            let action: Vec<f32> = (0..ad).map(|j| 1.7 * ((j + k) as f32 * 0.9).sin()).collect();
+            with.step(&mut s, &mut ep, &action, &mut scratch);
+            own.observe(&s, &ep, &mut o1);
+            with.observe(&s, &ep, &mut o2);
+            assert_eq!(&o2[..od], &o1[..], "{name}: own layout unchanged");
+            for j in 0..ad {
+                assert_eq!(o2[od + j], action[j].clamp(-1.0, 1.0), "{name}: entry {j}");
+            }
+        }
+        with.reset(ResetMode::Eval, &mut Rng::new(7, 1), &mut s, &mut ep);
+        with.observe(&s, &ep, &mut o2);
+        assert!(o2[od..].iter().all(|&v| v == 0.0), "{name}: cleared by a reset");
+    }
+    let bad = format!(
+        "{}\n[observation]\nprevious_actions = true\n",
+        slung_tasks::builtin_toml("race1").unwrap()
+    );
+    let err = Task::from_toml_str(&bad, "t").unwrap_err().to_string();
+    assert!(err.contains("previous_actions"), "{err}");
+}
+
 /// A demo start puts the payload on the line (position, velocity) with the whole hover
 /// configuration tilted onto the line's thrust direction: for one quad its thrust axis is that
 /// direction; for three, their mean thrust axis is (the cone is symmetric). Everything

@@ -351,6 +351,47 @@ fn restored_snapshots_continue_bit_identically() {
     assert_eq!(a.episode(1).steps, 20);
 }
 
+/// With `[observation] previous_action`, a snapshot carries the last applied action: restored
+/// into a fresh env, the observation shows it, and the two envs continue identically.
+#[test]
+fn snapshots_carry_the_previous_action() {
+    let text = format!(
+        "{}\n[observation]\nprevious_action = true\n",
+        slung_tasks::builtin_toml("race3").unwrap()
+    );
+    let eval = |seed| {
+        VecEnv::new(
+            Task::from_toml_str(&text, "race3 + previous action").unwrap(),
+            VecEnvConfig {
+                num_envs: 2,
+                seed,
+                threads: 1,
+                mode: ResetMode::Eval,
+                auto_reset: false,
+            },
+        )
+        .unwrap()
+    };
+    let (mut a, mut b) = (eval(1), eval(2));
+    let (od, ad) = (a.obs_dim(), a.act_dim());
+    let mut rng = Rng::new(9, 9);
+    let mut last = vec![];
+    for _ in 0..5 {
+        last = random_actions(&mut rng, 2 * ad);
+        a.step(&last).unwrap();
+    }
+    let clipped: Vec<f32> = last[ad..].iter().map(|v| v.clamp(-1.0, 1.0)).collect();
+    assert_eq!(&a.observations()[2 * od - ad..2 * od], &clipped[..]);
+    b.restore(0, &a.snapshot(1).unwrap()).unwrap();
+    assert_eq!(&b.observations()[..od], &a.observations()[od..2 * od]);
+    for _ in 0..10 {
+        let row = random_actions(&mut rng, ad);
+        a.step(&[row.clone(), row.clone()].concat()).unwrap();
+        b.step(&[row.clone(), row].concat()).unwrap();
+        assert_eq!(&b.observations()[..od], &a.observations()[od..2 * od]);
+    }
+}
+
 #[test]
 fn snapshots_that_do_not_fit_are_refused() {
     let mut a = env("race3", 2, 0, 1);

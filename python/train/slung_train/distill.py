@@ -14,6 +14,11 @@ previous distilled policy):
 - steps of episodes that crashed are left out, or only their last `--crash-cut` seconds
   (`--keep-crashed`); a held-out share of the episodes (`--val`) gives the validation loss,
   printed for the initial actor as well, so the fit's gain can be read off;
+- with `--previous-action`, the actor also observes the previous control step's action (the
+  task's `[observation] previous_action`): the init is grown with zero weights for those inputs
+  (it computes what it did), its task gets the term, and datasets recorded without it get it
+  appended from the flown actions (`flown_action`, else the planned ones: valid only where
+  every step flew the planned action), zeros at each episode's first step, as the env does;
 - writes `OUT.onnx` (`slung_train.export`, with the task of `INIT.onnx`) and, beside it,
   `OUT.pt`, a trainable checkpoint (the fitted actor; the critic of `--critic` if given, else a
   fresh one) for `python -m slung_train.train --resume`.
@@ -49,7 +54,7 @@ def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: flo
     the sampling noise elsewhere."""
     if not math.isfinite(label_scale):
         raise ValueError(f"label scale must be finite, got {label_scale}")
-    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "episode")}
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "flown", "episode")}
     offset = 0
     for p in paths:
         with np.load(p) as d:
@@ -71,6 +76,8 @@ def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: flo
             if danger_only:
                 scale *= d["nominal_crashed"][keep].astype(np.float32)[:, None]
             parts["action"].append(base + scale * (d["action"][keep].astype(np.float32) - base))
+            parts["flown"].append((d["flown_action"] if "flown_action" in d.files else d["action"])[keep]
+                                  .astype(np.float32))
             parts["episode"].append(ep[keep] + offset)
             offset += int(ep.max()) + 1 if len(ep) else 0
     out = {k: np.concatenate(v) if v else np.zeros((0,)) for k, v in parts.items()}
@@ -79,16 +86,62 @@ def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: flo
     return out
 
 
+PREVIOUS_ACTION_TOML = "\n[observation]\nprevious_action = true\n"
+
+
+def previous_actions(data: dict[str, np.ndarray]) -> np.ndarray:
+    """Per step, the action flown at the step before in the same episode, clipped to [-1, 1]
+    as the env applies it; zeros at an episode's first step (the env's `previous_action`).
+    The flown action is `flown` where the dataset has it, else the planned `action`."""
+    flown = np.clip(data.get("flown", data["action"]), -1.0, 1.0).astype(np.float32)
+    prev = np.zeros_like(flown)
+    ep = data["episode"]
+    same = np.r_[False, ep[1:] == ep[:-1]]
+    prev[same] = flown[np.flatnonzero(same) - 1]
+    return prev
+
+
+def observe_previous_action(ckpt: dict, prev: np.ndarray) -> dict:
+    """`ckpt` grown to observe the previous action after its own observation: zero first-layer
+    weights for the new inputs (the actor computes what it did), normalizer statistics of
+    those inputs from `prev`, and the task TOML with `[observation] previous_action = true`."""
+    from slung_train.train import grow_observation
+
+    infos = ckpt["infos"][INFOS_KEY]
+    if "previous_action" in infos["task_spec"]:
+        raise ValueError("the init policy's task already sets previous_action; drop --previous-action")
+    own, act = int(infos["obs_dim"]), int(infos["act_dim"])
+    grown = grow_observation(ckpt, own + act)
+    mean = torch.from_numpy(prev.mean(0))
+    var = torch.from_numpy(prev.var(0)).clamp_min(1e-4)
+    for key in ("actor_state_dict", "critic_state_dict"):
+        sd = grown[key]
+        sd["obs_normalizer._mean"][..., own:] = mean
+        sd["obs_normalizer._var"][..., own:] = var
+        sd["obs_normalizer._std"][..., own:] = var.sqrt()
+    grown["infos"][INFOS_KEY]["task_spec"] = infos["task_spec"].rstrip("\n") + "\n" + PREVIOUS_ACTION_TOML
+    return grown
+
+
 def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, batch: int, val: float,
-        seed: int, hidden: list[int] | None = None, log=print) -> tuple[torch.nn.Module, dict, dict]:
+        seed: int, hidden: list[int] | None = None, previous_action: bool = False,
+        log=print) -> tuple[torch.nn.Module, dict, dict]:
     """Fits the actor of `init_onnx` to `data` (or, with `hidden`, a fresh MLP of those hidden
     sizes with the init's normalizer); returns the actor, the checkpoint dict it came from (for
-    its infos and critic) and the fit's figures. The learning rate decays linearly to a tenth."""
+    its infos and critic) and the fit's figures. The learning rate decays linearly to a tenth.
+    With `previous_action` the init is grown to observe the previous action
+    (`observe_previous_action`), and observations of the init's own size get it appended
+    (`previous_actions`)."""
     if epochs < 1 or batch < 1 or not (lr > 0 and math.isfinite(lr)) or not (0 <= val < 1):
         raise ValueError(f"bad fit settings: epochs {epochs}, batch {batch}, lr {lr}, val {val}")
     if hidden is not None and (not hidden or min(hidden) < 1):
         raise ValueError(f"hidden sizes must be >= 1, got {hidden}")
     ckpt = checkpoint_from_onnx(init_onnx, 0.05)
+    if previous_action:
+        prev = previous_actions(data)
+        if data["obs"].shape[1] == ckpt["infos"][INFOS_KEY]["obs_dim"]:
+            data = {**data, "obs": np.concatenate([data["obs"], prev], axis=1)}
+        ckpt = observe_previous_action(ckpt, prev)
     infos = ckpt["infos"][INFOS_KEY]
     if hidden is not None:
         torch.manual_seed(seed)
@@ -177,13 +230,19 @@ def main(argv: list[str] | None = None) -> dict:
                     help="targets the policy's own action wherever the planner's unperturbed sample did not crash")
     ap.add_argument("--critic", help="checkpoint whose critic goes into OUT.pt (same hidden sizes)")
     ap.add_argument("--hidden", type=int, nargs="+", help="fit a fresh MLP of these hidden sizes (the init's normalizer)")
+    ap.add_argument("--previous-action", action="store_true",
+                    help="the actor also observes the previous action (task [observation] previous_action); "
+                    "datasets without it get it from their flown actions")
     args = ap.parse_args(argv)
+    if args.previous_action and args.critic:
+        ap.error("--critic cannot go with --previous-action (the critic would need growing too); "
+                 "train.py --init-from OUT.onnx fits a fresh critic")
     try:
         data = load_datasets(args.datasets, args.keep_crashed, args.crash_cut, args.label_scale, args.danger_only)
     except ValueError as e:
         ap.error(str(e))
     actor, ckpt, figures = fit(args.init, data, epochs=args.epochs, lr=args.lr, batch=args.batch, val=args.val,
-                               seed=args.seed, hidden=args.hidden)
+                               seed=args.seed, hidden=args.hidden, previous_action=args.previous_action)
     infos = ckpt["infos"][INFOS_KEY]
     out = Path(args.out)
     command = "python -m slung_train.distill " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))

@@ -148,9 +148,9 @@ class Planner:
         self.policy, self.cfg = policy, cfg
         self.critic, self.gamma = critic if critic is not None else (None, 1.0)
         self.env = slung.VecEnv(task, num_envs=cfg.samples, seed=seed, threads=1, mode="eval", auto_reset=False)
-        if self.env.num_obs != policy.obs_dim or self.env.num_actions != policy.act_dim:
+        if self.env.num_obs < policy.obs_dim or self.env.num_actions != policy.act_dim:
             raise ValueError(
-                f"policy sizes (obs {policy.obs_dim}, actions {policy.act_dim}) do not match the task's "
+                f"policy sizes (obs {policy.obs_dim}, actions {policy.act_dim}) do not fit the task's "
                 f"({self.env.num_obs}, {self.env.num_actions})"
             )
         self.rng = np.random.default_rng(seed)
@@ -171,8 +171,9 @@ class Planner:
         ret = np.zeros(cfg.samples)
         crashed = np.zeros(cfg.samples, bool)
         disc = 1.0
+        od = self.policy.obs_dim  # a task's extra terms come after its own layout
         for h in range(cfg.horizon + cfg.tail):
-            a = self.policy(env.observations())
+            a = self.policy(env.observations()[:, :od])
             if h < cfg.horizon:
                 a = a + delta[:, h]
             env.step(np.ascontiguousarray(a, dtype=np.float32))
@@ -180,7 +181,7 @@ class Planner:
             disc *= self.gamma
             crashed |= env.terminated().astype(bool)
         if self.critic is not None:
-            ret += disc * np.where(crashed, 0.0, self.critic(env.observations())[:, 0])
+            ret += disc * np.where(crashed, 0.0, self.critic(env.observations()[:, :self.critic.obs_dim])[:, 0])
         if crashed_out is not None:
             crashed_out[:] = crashed
         return ret - cfg.crash_cost * crashed
@@ -216,7 +217,7 @@ class Planner:
         if nominal_crashed and cfg.danger_average > 1:
             plans = [best] + [self._update(snap, start)[0] for _ in range(cfg.danger_average - 1)]
             best = np.mean(plans, axis=0).astype(np.float32)
-        base = self.policy(obs[None])[0]
+        base = self.policy(obs[None, :self.policy.obs_dim])[0]
         action = base + best[0]
         if cfg.warm_start:
             self.plan[:-1] = best[1:]
@@ -248,11 +249,11 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
         action, base, st = planner.act(snap, obs)
         gains.append(st["gain"])
         ess.append(st["ess"])
-        if dataset is not None:
-            dataset.append((obs, action, base, snap.time, snap.next_gate, st["nominal_crashed"]))
         flown = action
         if policy_share > 0 and rng.random() < policy_share:
             flown = base if student is None else student(obs[None])[0]
+        if dataset is not None:
+            dataset.append((obs, action, base, snap.time, snap.next_gate, st["nominal_crashed"], flown))
         runner.step(np.ascontiguousarray(flown[None], dtype=np.float32))
         s = runner.snapshot(0)
         if s.gates_passed > len(gate_times):
@@ -314,8 +315,9 @@ def main(argv: list[str] | None = None) -> dict:
         dataset: list | None = [] if args.dataset else None
         mix_rng = np.random.default_rng(args.seed + 1)
         student = NumpyPolicy(args.student) if args.student else None
-        if student is not None and (student.obs_dim, student.act_dim) != (policy.obs_dim, policy.act_dim):
-            raise ValueError(f"--student {args.student} has other sizes than {args.policy}")
+        if student is not None and (student.obs_dim, student.act_dim) != (starts.num_obs, starts.num_actions):
+            raise ValueError(f"--student {args.student} takes (obs {student.obs_dim}, actions {student.act_dim}), "
+                             f"the task gives ({starts.num_obs}, {starts.num_actions})")
         episodes = []
         for e in range(args.first, args.first + args.episodes):
             t0 = time.time()
@@ -350,13 +352,14 @@ def save_dataset(path: str, dataset: list, episodes: list[dict]) -> None:
     `policy_action` (the policy's own), `time` [s since the episode start], `next_gate`,
     `episode` (index into `episodes`), `crashed` (1 for the steps of episodes that crashed),
     `nominal_crashed` (1 where the first update's unperturbed sample, the plan carried in or,
-    planning afresh, the policy alone, crashed within the horizon)."""
-    obs, act, base, t, gate, nom = (np.stack(c) for c in zip(*dataset))
+    planning afresh, the policy alone, crashed within the horizon), `flown_action` (what the
+    step flew: the planned action, or with `--policy-share` at times the student's)."""
+    obs, act, base, t, gate, nom, flown = (np.stack(c) for c in zip(*dataset))
     ep = np.concatenate([np.full(f["steps"], i) for i, f in enumerate(episodes)])
     crashed = np.array([episodes[i]["crashed"] for i in ep], np.uint8)
     tmp = path + ".tmp.npz"
     np.savez(tmp, obs=obs, action=act, policy_action=base, time=t, next_gate=gate, episode=ep, crashed=crashed,
-             nominal_crashed=nom.astype(np.uint8))
+             nominal_crashed=nom.astype(np.uint8), flown_action=flown)
     os.replace(tmp, path)
 
 
