@@ -225,6 +225,13 @@ def test_planner_around_a_policy_on_a_task_that_observes_the_previous_action(tmp
     np.testing.assert_allclose(obs[1:, 72:], np.clip(flown[:-1], -1, 1), atol=1e-7)
     np.testing.assert_allclose(base, pol(obs[:, :72]), atol=1e-6)
 
+    old = tmp_path / "old.npz"  # the same flight recorded without the term
+    with np.load(data) as d:
+        np.savez(old, **{k: d[k] for k in d.files if k not in ("obs", "flown_action")}, obs=obs[:, :72])
+    mixed = distill.load_datasets([str(data), str(old)], append_previous_action_to=72)
+    np.testing.assert_array_equal(mixed["obs"][:10], mixed["obs"][10:])
+    with pytest.raises(ValueError, match="84 wide"):
+        distill.load_datasets([str(old), str(data)])
     plain = {"obs": obs[:, :72], "action": planned, "flown": flown, "episode": np.zeros(10, int)}
     _, ckpt, fig = distill.fit(RACE3, plain, epochs=1, lr=1e-9, batch=10, val=0.0, seed=0, previous_action=True,
                                log=lambda m: None)

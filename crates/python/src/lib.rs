@@ -805,7 +805,10 @@ impl PySnapshot {
     #[getter]
     fn previous_action<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
         let n = (self.0.state.len() - 13) / 13;
-        PyArray1::from_slice(py, &self.0.episode.previous_action[..(4 * n).min(slung_tasks::PREVIOUS_ACTION_MAX)])
+        PyArray1::from_slice(
+            py,
+            &self.0.episode.previous_action[..(4 * n).min(slung_tasks::PREVIOUS_ACTION_MAX)],
+        )
     }
     /// A copy with `training` set as given, e.g. to plan an eval episode's continuation
     /// against the shrunk openings of a task with a training gate margin.

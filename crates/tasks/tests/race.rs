@@ -406,10 +406,15 @@ fn previous_action_term_appends_the_applied_action() {
         with.reset(ResetMode::Eval, &mut Rng::new(7, 0), &mut s, &mut ep);
         let (mut o1, mut o2) = (vec![1.0f32; od], vec![1.0f32; od + ad]);
         with.observe(&s, &ep, &mut o2);
-        assert!(o2[od..].iter().all(|&v| v == 0.0), "{name}: zeros at the start");
+        assert!(
+            o2[od..].iter().all(|&v| v == 0.0),
+            "{name}: zeros at the start"
+        );
         let mut scratch = with.scratch();
         for k in 0..3 {
-            let action: Vec<f32> = (0..ad).map(|j| 1.7 * ((j + k) as f32 * 0.9).sin()).collect();
+            let action: Vec<f32> = (0..ad)
+                .map(|j| 1.7 * ((j + k) as f32 * 0.9).sin())
+                .collect();
             with.step(&mut s, &mut ep, &action, &mut scratch);
             own.observe(&s, &ep, &mut o1);
             with.observe(&s, &ep, &mut o2);
@@ -420,7 +425,10 @@ fn previous_action_term_appends_the_applied_action() {
         }
         with.reset(ResetMode::Eval, &mut Rng::new(7, 1), &mut s, &mut ep);
         with.observe(&s, &ep, &mut o2);
-        assert!(o2[od..].iter().all(|&v| v == 0.0), "{name}: cleared by a reset");
+        assert!(
+            o2[od..].iter().all(|&v| v == 0.0),
+            "{name}: cleared by a reset"
+        );
     }
     let bad = format!(
         "{}\n[observation]\nprevious_actions = true\n",

@@ -40,18 +40,21 @@ import numpy as np
 import torch
 
 from slung_train.export import INFOS_KEY, DeterministicPolicy, build_actor, export_onnx
-from slung_train.onnx_import import checkpoint_from_onnx, model_cfgs
+from slung_train.onnx_import import checkpoint_from_onnx, model_cfgs, read_policy
 
 
 def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: float = 1.0,
-                  label_scale: float = 1.0, danger_only: bool = False) -> dict[str, np.ndarray]:
+                  label_scale: float = 1.0, danger_only: bool = False,
+                  append_previous_action_to: int = 0) -> dict[str, np.ndarray]:
     """The steps of the `mppi` datasets at `paths`, concatenated, with a global `episode` index.
     Crashed episodes are dropped, or with `keep_crashed` only their last `crash_cut_s` seconds.
     The `action` targets are `policy_action + label_scale × (planned − policy_action)`: 1 is the
     planner's action, 0 the planned-around policy's own, between them part of the way. With
     `danger_only` the target is the policy's own action wherever the planner's unperturbed sample
     did not crash (`nominal_crashed` 0): only the corrections that avoid a crash are fitted, not
-    the sampling noise elsewhere."""
+    the sampling noise elsewhere. Datasets whose observations are `append_previous_action_to`
+    wide (a task without the `previous_action` term) get the previous flown action appended
+    (`previous_actions`), so that they can be mixed with datasets recorded with the term."""
     if not math.isfinite(label_scale):
         raise ValueError(f"label scale must be finite, got {label_scale}")
     parts: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "flown", "episode")}
@@ -70,14 +73,20 @@ def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: flo
                 for e in np.unique(ep[crashed]):
                     m = ep == e
                     keep |= m & (t < t[m].max() - crash_cut_s)
-            parts["obs"].append(d["obs"][keep].astype(np.float32))
+            obs = d["obs"][keep].astype(np.float32)
             base = d["policy_action"][keep].astype(np.float32)
             scale = np.full((int(keep.sum()), 1), label_scale, np.float32)
             if danger_only:
                 scale *= d["nominal_crashed"][keep].astype(np.float32)[:, None]
             parts["action"].append(base + scale * (d["action"][keep].astype(np.float32) - base))
-            parts["flown"].append((d["flown_action"] if "flown_action" in d.files else d["action"])[keep]
-                                  .astype(np.float32))
+            flown = (d["flown_action"] if "flown_action" in d.files else d["action"])[keep].astype(np.float32)
+            if append_previous_action_to and obs.shape[1] == append_previous_action_to:
+                obs = np.concatenate([obs, previous_actions({"flown": flown, "episode": ep[keep]})], axis=1)
+            if parts["obs"] and obs.shape[1] != parts["obs"][0].shape[1]:
+                raise ValueError(f"{p}: observations {obs.shape[1]} wide, the datasets before it "
+                                 f"{parts['obs'][0].shape[1]}")
+            parts["obs"].append(obs)
+            parts["flown"].append(flown)
             parts["episode"].append(ep[keep] + offset)
             offset += int(ep.max()) + 1 if len(ep) else 0
     out = {k: np.concatenate(v) if v else np.zeros((0,)) for k, v in parts.items()}
@@ -93,7 +102,7 @@ def previous_actions(data: dict[str, np.ndarray]) -> np.ndarray:
     """Per step, the action flown at the step before in the same episode, clipped to [-1, 1]
     as the env applies it; zeros at an episode's first step (the env's `previous_action`).
     The flown action is `flown` where the dataset has it, else the planned `action`."""
-    flown = np.clip(data.get("flown", data["action"]), -1.0, 1.0).astype(np.float32)
+    flown = np.clip(data["flown"] if "flown" in data else data["action"], -1.0, 1.0).astype(np.float32)
     prev = np.zeros_like(flown)
     ep = data["episode"]
     same = np.r_[False, ep[1:] == ep[:-1]]
@@ -238,7 +247,9 @@ def main(argv: list[str] | None = None) -> dict:
         ap.error("--critic cannot go with --previous-action (the critic would need growing too); "
                  "train.py --init-from OUT.onnx fits a fresh critic")
     try:
-        data = load_datasets(args.datasets, args.keep_crashed, args.crash_cut, args.label_scale, args.danger_only)
+        own = read_policy(args.init)["obs_dim"] if args.previous_action else 0
+        data = load_datasets(args.datasets, args.keep_crashed, args.crash_cut, args.label_scale, args.danger_only,
+                             append_previous_action_to=own)
     except ValueError as e:
         ap.error(str(e))
     actor, ckpt, figures = fit(args.init, data, epochs=args.epochs, lr=args.lr, batch=args.batch, val=args.val,

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# race3: DAgger with a student that observes its previous action (docs/race.md, "The previous
+# action as an input"). The expert is the carried-plan MPPI around the shipped policy (warm start,
+# 256 samples, 50 + 25 steps, knots every 10, sigma 0.3, the critic of race3an-03 400), which flew
+# session 15's 22 planned flights without a crash (runs/mppi/d0_s100.npz, d0_s200.npz: round 0).
+# Its label depends on the plan it carries; the previous action shows most of that plan. The
+# students observe the race3 task plus `[observation] previous_action` (84 values), fitted from
+# the shipped policy grown with zero weights (`distill --previous-action`).
+# Round k >= 1: the student ${TAG}s_k flies all steps in 8 flights and half of them in 8 more
+# while the expert labels every state; ${TAG}s_{k+1} is fitted to round 0 and all of the TAG's
+# rounds so far and evaluated (20 episodes, seed 0). ${TAG}s1 is fitted to round 0 alone.
+# Resumable: a round whose datasets exist is not collected again.
+# Usage: [TAG=p SEED_BASE=5000 ROUND0="runs/mppi/d0_s100.npz runs/mppi/d0_s200.npz" DISTILL_EXTRA=]
+#        scripts/race3-prev-dagger.sh FIRST_ROUND LAST_ROUND
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$here"
+py="${PY:-$HOME/.cache/slung/venv/bin/python}"
+slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"
+out="${OUT:-runs/pa}"
+expert="${EXPERT:-policies/race3.onnx}"
+critic="${CRITIC:-policies/checkpoints/race3an-03_model_400.pt}"
+tag="${TAG:-p}"; base="${SEED_BASE:-5000}"
+read -r -a round0 <<< "${ROUND0:-runs/mppi/d0_s100.npz runs/mppi/d0_s200.npz}"
+read -r -a distill_extra <<< "${DISTILL_EXTRA:-}"
+mkdir -p "$out"
+export PYTHONPATH="$here/python/train" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+plan=(--critic "$critic" --samples 256 --horizon 50 --knot 10 --sigma 0.3 --tail 25 --seconds 14)
+fit() {  # fit ${tag}s$1 to round 0 and the given datasets, then evaluate it
+  local name="${tag}s$1"; shift
+  "$py" -m slung_train.distill "$expert" "${round0[@]}" "$@" --previous-action --keep-crashed --crash-cut 0.2 \
+      --epochs 150 --lr 1e-3 "${distill_extra[@]}" --out "$out/$name.onnx" > "$out/$name.log" 2>&1
+  "$slung" eval --policy "$out/$name.onnx" --episodes 20 --json "$out/${name}_eval.json" | tail -1 \
+      | sed "s|^|$name: |" | tee -a "$out/dagger.log"
+}
+first="${1:?first round}"; last="${2:?last round}"
+if [[ ! -f "$out/${tag}s1.onnx" ]]; then fit 1; fi
+task="$out/${tag}_task.toml"
+"$py" -c "import sys; from slung_train.onnx_import import read_policy; sys.stdout.write(read_policy(sys.argv[1])['task_spec'])" \
+    "$out/${tag}s1.onnx" > "$task"
+for ((k = first; k <= last; k++)); do
+  a="$out/$tag${k}a.npz"; b="$out/$tag${k}b.npz"
+  student="$out/${tag}s$k.onnx"
+  [[ -f "$student" ]] || { echo "missing $student" >&2; exit 1; }
+  pids=()
+  [[ -f "$a" ]] || { "$py" -m slung_train.mppi "$expert" --task "$task" "${plan[@]}" --student "$student" --policy-share 1.0 \
+      --episodes 8 --seed $((base + 10 * k)) --dataset "$a.part.npz" --json "$out/$tag${k}a.json" > "$out/$tag${k}a.log" 2>&1 \
+      && mv "$a.part.npz" "$a" & pids+=($!); }
+  [[ -f "$b" ]] || { "$py" -m slung_train.mppi "$expert" --task "$task" "${plan[@]}" --student "$student" --policy-share 0.5 \
+      --episodes 8 --seed $((base + 1 + 10 * k)) --dataset "$b.part.npz" --json "$out/$tag${k}b.json" > "$out/$tag${k}b.log" 2>&1 \
+      && mv "$b.part.npz" "$b" & pids+=($!); }
+  for p in "${pids[@]}"; do wait "$p"; done
+  fit $((k + 1)) $(ls "$out"/"$tag"[0-9]*.npz | grep -v part)
+done
