@@ -6,12 +6,14 @@
 # Its label depends on the plan it carries; the previous action shows most of that plan. The
 # students observe the race3 task plus `[observation] previous_action` (84 values), fitted from
 # the shipped policy grown with zero weights (`distill --previous-action`).
-# Round k >= 1: the student ${TAG}s_k flies all steps in 8 flights and half of them in 8 more
-# while the expert labels every state; ${TAG}s_{k+1} is fitted to round 0 and all of the TAG's
-# rounds so far and evaluated (20 episodes, seed 0). ${TAG}s1 is fitted to round 0 alone.
-# Resumable: a round whose datasets exist is not collected again.
-# Usage: [TAG=p SEED_BASE=5000 ROUND0="runs/mppi/d0_s100.npz runs/mppi/d0_s200.npz" DISTILL_EXTRA=]
-#        scripts/race3-prev-dagger.sh FIRST_ROUND LAST_ROUND
+# Round 0: the expert flies 16 flights alone; with ROUND0 set (default for TAG=p: session 15's
+# two datasets) those are used instead and the script starts at round 1. Round k >= 1: the
+# student ${TAG}s_k flies all steps in 8 flights and half of them in 8 more while the expert
+# labels every state. After each round ${TAG}s_{k+1} is fitted to ROUND0 and all of the TAG's
+# datasets so far and evaluated (20 episodes, seed 0). Resumable: a round whose datasets exist
+# is not collected again. PLAN_EXTRA goes to the planner, e.g. "--plan-task
+# configs/race3_cont2_m10.toml" (TAG=q: the samples keep 0.1 m off the frames).
+# Usage: [TAG=p SEED_BASE=5000 ROUND0=... PLAN_EXTRA= DISTILL_EXTRA=] scripts/race3-prev-dagger.sh FIRST LAST
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$here"
@@ -21,11 +23,12 @@ out="${OUT:-runs/pa}"
 expert="${EXPERT:-policies/race3.onnx}"
 critic="${CRITIC:-policies/checkpoints/race3an-03_model_400.pt}"
 tag="${TAG:-p}"; base="${SEED_BASE:-5000}"
-read -r -a round0 <<< "${ROUND0:-runs/mppi/d0_s100.npz runs/mppi/d0_s200.npz}"
-read -r -a distill_extra <<< "${DISTILL_EXTRA:-}"
+if [[ "$tag" == p ]]; then default0="runs/mppi/d0_s100.npz runs/mppi/d0_s200.npz"; else default0=""; fi
+read -r -a round0 <<< "${ROUND0-$default0}"
+read -r -a distill_extra <<< "${DISTILL_EXTRA:-}"; read -r -a plan_extra <<< "${PLAN_EXTRA:-}"
 mkdir -p "$out"
 export PYTHONPATH="$here/python/train" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
-plan=(--critic "$critic" --samples 256 --horizon 50 --knot 10 --sigma 0.3 --tail 25 --seconds 14)
+plan=(--critic "$critic" --samples 256 --horizon 50 --knot 10 --sigma 0.3 --tail 25 --seconds 14 "${plan_extra[@]}")
 fit() {  # fit ${tag}s$1 to round 0 and the given datasets, then evaluate it
   local name="${tag}s$1"; shift
   "$py" -m slung_train.distill "$expert" "${round0[@]}" "$@" --previous-action --keep-crashed --crash-cut 0.2 \
@@ -34,19 +37,25 @@ fit() {  # fit ${tag}s$1 to round 0 and the given datasets, then evaluate it
       | sed "s|^|$name: |" | tee -a "$out/dagger.log"
 }
 first="${1:?first round}"; last="${2:?last round}"
-if [[ ! -f "$out/${tag}s1.onnx" ]]; then fit 1; fi
-task="$out/${tag}_task.toml"
-"$py" -c "import sys; from slung_train.onnx_import import read_policy; sys.stdout.write(read_policy(sys.argv[1])['task_spec'])" \
-    "$out/${tag}s1.onnx" > "$task"
+if ((${#round0[@]} > 0)) && ((first == 0)); then echo "ROUND0 is given: start at round 1" >&2; exit 1; fi
+task="$out/${tag}_task.toml"  # the expert's task with the previous action observed
+"$py" -c "import sys; from slung_train.onnx_import import read_policy; sys.stdout.write(read_policy(sys.argv[1])['task_spec'] + sys.argv[2])" \
+    "$expert" "$(printf '\n[observation]\nprevious_action = true\n')" > "$task"
+if ((${#round0[@]} > 0)) && [[ ! -f "$out/${tag}s1.onnx" ]]; then fit 1; fi
 for ((k = first; k <= last; k++)); do
   a="$out/$tag${k}a.npz"; b="$out/$tag${k}b.npz"
-  student="$out/${tag}s$k.onnx"
-  [[ -f "$student" ]] || { echo "missing $student" >&2; exit 1; }
+  if ((k == 0)); then
+    sa=(); sb=()
+  else
+    student="$out/${tag}s$k.onnx"
+    [[ -f "$student" ]] || { echo "missing $student" >&2; exit 1; }
+    sa=(--student "$student" --policy-share 1.0); sb=(--student "$student" --policy-share 0.5)
+  fi
   pids=()
-  [[ -f "$a" ]] || { "$py" -m slung_train.mppi "$expert" --task "$task" "${plan[@]}" --student "$student" --policy-share 1.0 \
+  [[ -f "$a" ]] || { "$py" -m slung_train.mppi "$expert" --task "$task" "${plan[@]}" "${sa[@]}" \
       --episodes 8 --seed $((base + 10 * k)) --dataset "$a.part.npz" --json "$out/$tag${k}a.json" > "$out/$tag${k}a.log" 2>&1 \
       && mv "$a.part.npz" "$a" & pids+=($!); }
-  [[ -f "$b" ]] || { "$py" -m slung_train.mppi "$expert" --task "$task" "${plan[@]}" --student "$student" --policy-share 0.5 \
+  [[ -f "$b" ]] || { "$py" -m slung_train.mppi "$expert" --task "$task" "${plan[@]}" "${sb[@]}" \
       --episodes 8 --seed $((base + 1 + 10 * k)) --dataset "$b.part.npz" --json "$out/$tag${k}b.json" > "$out/$tag${k}b.log" 2>&1 \
       && mv "$b.part.npz" "$b" & pids+=($!); }
   for p in "${pids[@]}"; do wait "$p"; done

@@ -246,3 +246,12 @@ def test_planner_around_a_policy_on_a_task_that_observes_the_previous_action(tmp
     assert env.num_obs == 84
     with pytest.raises(SystemExit):
         distill.main([RACE3, str(data), "--out", str(out), "--previous-action", "--critic", "x.pt"])
+    with pytest.raises(SystemExit):
+        distill.main([RACE3, str(data), "--out", str(out), "--previous-action-noise", "0.1"])
+    with pytest.raises(ValueError, match="noise must be finite"):
+        distill.fit(RACE3, plain, epochs=1, lr=1e-3, batch=10, val=0.0, seed=0, previous_action=True,
+                    previous_action_noise=float("nan"), log=lambda m: None)
+    # With noise on the previous action the fit still starts from the policy itself.
+    _, _, fig = distill.fit(RACE3, plain, epochs=1, lr=1e-9, batch=10, val=0.0, seed=0, previous_action=True,
+                            previous_action_noise=0.3, log=lambda m: None)
+    assert fig["train_loss_initial"] == pytest.approx(want, rel=1e-5)

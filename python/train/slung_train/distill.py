@@ -134,13 +134,19 @@ def observe_previous_action(ckpt: dict, prev: np.ndarray) -> dict:
 
 def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, batch: int, val: float,
         seed: int, hidden: list[int] | None = None, previous_action: bool = False,
-        log=print) -> tuple[torch.nn.Module, dict, dict]:
+        previous_action_noise: float = 0.0, log=print) -> tuple[torch.nn.Module, dict, dict]:
     """Fits the actor of `init_onnx` to `data` (or, with `hidden`, a fresh MLP of those hidden
     sizes with the init's normalizer); returns the actor, the checkpoint dict it came from (for
     its infos and critic) and the fit's figures. The learning rate decays linearly to a tenth.
     With `previous_action` the init is grown to observe the previous action
     (`observe_previous_action`), and observations of the init's own size get it appended
-    (`previous_actions`)."""
+    (`previous_actions`). `previous_action_noise` adds Gaussian noise of that std to those
+    inputs in training (not in the reported losses), so that the fit cannot lean on copying
+    the last action alone."""
+    if not (math.isfinite(previous_action_noise) and previous_action_noise >= 0):
+        raise ValueError(f"previous action noise must be finite and >= 0, got {previous_action_noise}")
+    if previous_action_noise > 0 and not previous_action:
+        raise ValueError("previous action noise needs previous_action")
     if epochs < 1 or batch < 1 or not (lr > 0 and math.isfinite(lr)) or not (0 <= val < 1):
         raise ValueError(f"bad fit settings: epochs {epochs}, batch {batch}, lr {lr}, val {val}")
     if hidden is not None and (not hidden or min(hidden) < 1):
@@ -208,7 +214,11 @@ def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, 
         perm = rng.permutation(tr)
         for i in range(0, len(perm), batch):
             idx = perm[i:i + batch]
-            pred = policy(obs[idx]).clamp(-1.0, 1.0)
+            x = obs[idx]
+            if previous_action_noise > 0:
+                x = x.clone()
+                x[:, -infos["act_dim"]:] += previous_action_noise * torch.randn(len(idx), infos["act_dim"])
+            pred = policy(x).clamp(-1.0, 1.0)
             loss = ((pred - target[idx]) ** 2).mean()
             opt.zero_grad()
             loss.backward()
@@ -242,7 +252,11 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--previous-action", action="store_true",
                     help="the actor also observes the previous action (task [observation] previous_action); "
                     "datasets without it get it from their flown actions")
+    ap.add_argument("--previous-action-noise", type=float, default=0.0, metavar="STD",
+                    help="with --previous-action: Gaussian noise of this std on that input in training")
     args = ap.parse_args(argv)
+    if args.previous_action_noise and not args.previous_action:
+        ap.error("--previous-action-noise needs --previous-action")
     if args.previous_action and args.critic:
         ap.error("--critic cannot go with --previous-action (the critic would need growing too); "
                  "train.py --init-from OUT.onnx fits a fresh critic")
@@ -253,7 +267,8 @@ def main(argv: list[str] | None = None) -> dict:
     except ValueError as e:
         ap.error(str(e))
     actor, ckpt, figures = fit(args.init, data, epochs=args.epochs, lr=args.lr, batch=args.batch, val=args.val,
-                               seed=args.seed, hidden=args.hidden, previous_action=args.previous_action)
+                               seed=args.seed, hidden=args.hidden, previous_action=args.previous_action,
+                               previous_action_noise=args.previous_action_noise)
     infos = ckpt["infos"][INFOS_KEY]
     out = Path(args.out)
     command = "python -m slung_train.distill " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
