@@ -109,6 +109,29 @@ def test_planner_settings_are_checked():
         mppi.main([RACE3, "--policy-share", "1.5"])
     with pytest.raises(ValueError, match="antithetic must be 0 or 1"):
         mppi.PlannerConfig(antithetic=2).validate()
+    with pytest.raises(ValueError, match="warm_start must be 0, 1 or 2"):
+        mppi.PlannerConfig(warm_start=3).validate()
+
+
+def test_warm_start_2_carries_only_the_flown_offset(tmp_path):
+    """`warm_start` 2: after each step the plan is the flown action's offset from the policy's
+    (clipped as the env clips), at every step of the horizon, whatever the planner planned;
+    with `warm_start` 1 the step's own plan is carried, shifted, and the flown action is ignored."""
+    pol = mppi.NumpyPolicy(RACE3)
+    task = _task_file(tmp_path, pol)
+    start = slung.VecEnv(task, num_envs=1, seed=3, threads=1, mode="eval", auto_reset=False)
+    snap, obs = start.snapshot(0), start.observations()[0].copy()
+    flown = np.linspace(-1.5, 1.5, 12).astype(np.float32)
+    for warm in (1, 2):
+        planner = mppi.Planner(pol, task, mppi.PlannerConfig(samples=4, horizon=6, tail=2, knot=3, warm_start=warm))
+        action, base, _ = planner.act(snap, obs)
+        carried = planner.plan.copy()
+        planner.flown(flown, base)
+        if warm == 2:
+            np.testing.assert_allclose(planner.plan, np.broadcast_to(np.clip(flown, -1, 1) - base, (6, 12)))
+        else:
+            np.testing.assert_array_equal(planner.plan, carried)
+            assert np.abs(carried[:-1]).max() > 0 and not carried[-1].any()
 
 
 def test_antithetic_perturbations_come_in_opposite_pairs():

@@ -100,12 +100,17 @@ class PlannerConfig:
     sigma: float = 0.15  #: std of the knots' perturbation, normalized action units
     temperature: float = 1.0  #: of the score weights, in reward units
     crash_cost: float = 100.0  #: extra cost of a sample that crashes, in reward units
-    warm_start: int = 1  #: 1: seed each step's samples with the last plan, shifted; 0: plan afresh at every step
+    #: 1: seed each step's samples with the last plan, shifted; 0: plan afresh at every step;
+    #: 2: with the offset of the action just flown from the policy's, held over the horizon
+    #: (the plan then carries only what the previous action shows)
+    warm_start: int = 1
     iterations: int = 1  #: MPPI updates of the plan per control step, each from the one before
     antithetic: int = 0  #: 1: the perturbations come in pairs ±z, so their plain mean is zero
     danger_average: int = 1  #: where the unperturbed sample crashes, average this many independent plans
 
     def validate(self) -> None:
+        if self.warm_start not in (0, 1, 2):
+            raise ValueError(f"planner warm_start must be 0, 1 or 2, got {self.warm_start}")
         if self.antithetic not in (0, 1):
             raise ValueError(f"planner antithetic must be 0 or 1, got {self.antithetic}")
         for name in ("samples", "horizon", "knot", "iterations", "danger_average"):
@@ -158,6 +163,13 @@ class Planner:
 
     def reset_plan(self) -> None:
         self.plan[:] = 0.0
+
+    def flown(self, action: np.ndarray, base: np.ndarray) -> None:
+        """Tells the planner what the step flew (`action`) and the policy's own action there
+        (`base`); with `warm_start` 2 their offset, clipped as the env clips the action, seeds
+        the next step's plan at every step of the horizon."""
+        if self.cfg.warm_start == 2:
+            self.plan[:] = np.clip(action, -1.0, 1.0) - base
 
     def scores(self, snap, delta: np.ndarray, crashed_out: np.ndarray | None = None) -> np.ndarray:
         """Score of each sample from `snap` with perturbations `delta` (samples, H, A): the
@@ -219,7 +231,7 @@ class Planner:
             best = np.mean(plans, axis=0).astype(np.float32)
         base = self.policy(obs[None, :self.policy.obs_dim])[0]
         action = base + best[0]
-        if cfg.warm_start:
+        if cfg.warm_start == 1:
             self.plan[:-1] = best[1:]
             self.plan[-1] = 0.0
         stats = {"gain": gain, "ess": float(1.0 / np.sum(w * w)), "nominal": float(r[0]),
@@ -252,6 +264,7 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
         flown = action
         if policy_share > 0 and rng.random() < policy_share:
             flown = base if student is None else student(obs[None])[0]
+        planner.flown(flown, base)
         if dataset is not None:
             dataset.append((obs, action, base, snap.time, snap.next_gate, st["nominal_crashed"], flown))
         runner.step(np.ascontiguousarray(flown[None], dtype=np.float32))
