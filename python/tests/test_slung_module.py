@@ -6,7 +6,7 @@ import gc
 
 import numpy as np
 import pytest
-from conftest import SLUNG_MISSING
+from conftest import REPO, SLUNG_MISSING
 
 slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
 
@@ -297,6 +297,28 @@ def test_snapshots_restore_an_env_exactly():
     assert not np.array_equal(a.observations()[0], b.observations()[1])
     np.testing.assert_array_equal(a.snapshot(0).state, b.snapshot(2).state)
     assert a.snapshot(0).episode_return == b.snapshot(0).episode_return != snap.episode_return
+
+
+def test_previous_action_term_through_the_bindings(tmp_path):
+    """`[observation] previous_action`: 12 more observations for race3, zeros after a reset, then
+    the last step's action clipped to [-1, 1]; `Snapshot.previous_action` shows it and a restore
+    into a fresh env brings it back into the observation."""
+    text = (REPO / "crates/tasks/configs/race3.toml").read_text() + "\n[observation]\nprevious_action = true\n"
+    path = tmp_path / "race3_prev.toml"
+    path.write_text(text)
+    a = slung.VecEnv(str(path), num_envs=2, seed=1, threads=1, mode="eval", auto_reset=False)
+    b = slung.VecEnv(str(path), num_envs=1, seed=2, threads=1, mode="eval", auto_reset=False)
+    assert a.num_obs == 60 + 12
+    np.testing.assert_array_equal(a.observations()[:, 60:], 0.0)
+    action = np.tile(np.linspace(-1.6, 1.6, 12, dtype=np.float32), (2, 1))
+    a.step(action)
+    clipped = np.clip(action[0], -1, 1)
+    np.testing.assert_array_equal(a.observations()[1, 60:], clipped)
+    snap = a.snapshot(1)
+    np.testing.assert_array_equal(snap.previous_action, clipped)
+    b.restore(0, snap)
+    np.testing.assert_array_equal(b.observations()[0], a.observations()[1])
+    assert slung.VecEnv("race3", num_envs=1, threads=1).snapshot(0).previous_action.shape == (12,)
 
 
 def test_snapshot_errors_name_the_problem():
