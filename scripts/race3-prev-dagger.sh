@@ -39,8 +39,8 @@ fit() {  # fit ${tag}s$1 to round 0 and the given datasets, then evaluate it
 first="${1:?first round}"; last="${2:?last round}"
 if ((${#round0[@]} > 0)) && ((first == 0)); then echo "ROUND0 is given: start at round 1" >&2; exit 1; fi
 task="$out/${tag}_task.toml"  # the expert's task with the previous action observed
-"$py" -c "import sys; from slung_train.onnx_import import read_policy; sys.stdout.write(read_policy(sys.argv[1])['task_spec'] + sys.argv[2])" \
-    "$expert" "$(printf '\n[observation]\nprevious_action = true\n')" > "$task"
+"$py" -c "import sys; from slung_train.onnx_import import read_policy; from slung_train.distill import PREVIOUS_ACTION_TOML
+sys.stdout.write(read_policy(sys.argv[1])['task_spec'] + PREVIOUS_ACTION_TOML)" "$expert" > "$task"
 if ((${#round0[@]} > 0)) && [[ ! -f "$out/${tag}s1.onnx" ]]; then fit 1; fi
 for ((k = first; k <= last; k++)); do
   a="$out/$tag${k}a.npz"; b="$out/$tag${k}b.npz"

@@ -153,10 +153,10 @@ def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, 
         raise ValueError(f"hidden sizes must be >= 1, got {hidden}")
     ckpt = checkpoint_from_onnx(init_onnx, 0.05)
     if previous_action:
-        prev = previous_actions(data)
-        if data["obs"].shape[1] == ckpt["infos"][INFOS_KEY]["obs_dim"]:
-            data = {**data, "obs": np.concatenate([data["obs"], prev], axis=1)}
-        ckpt = observe_previous_action(ckpt, prev)
+        own = ckpt["infos"][INFOS_KEY]["obs_dim"]
+        if data["obs"].shape[1] == own:
+            data = {**data, "obs": np.concatenate([data["obs"], previous_actions(data)], axis=1)}
+        ckpt = observe_previous_action(ckpt, data["obs"][:, own:])
     infos = ckpt["infos"][INFOS_KEY]
     if hidden is not None:
         torch.manual_seed(seed)
