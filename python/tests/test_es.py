@@ -1,0 +1,120 @@
+"""`slung_train.es`: evolution strategies on an exported policy's weights, on the shipped race3
+policy (short flights, small populations)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import REPO, SLUNG_MISSING
+
+slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
+pytest.importorskip("onnx")
+
+from slung_train import es, mppi  # noqa: E402
+
+RACE3 = str(REPO / "policies" / "race3.onnx")
+
+
+def _task_file(tmp_path, spec: str) -> str:
+    path = tmp_path / "task.toml"
+    path.write_text(spec)
+    return str(path)
+
+
+def test_population_rows_compute_the_policy_with_their_own_weights():
+    pop = es.Population(RACE3)
+    pol = mppi.NumpyPolicy(RACE3)
+    obs = np.random.default_rng(0).normal(size=(3, 5, pop.obs_dim)).astype(np.float32)
+    bumped = pop.theta0.copy()
+    bumped[-1] += 0.5  # the last action entry's bias
+    acts = pop.act(pop.unflat(np.stack([pop.theta0, bumped, pop.theta0])), obs)
+    np.testing.assert_allclose(acts[0], pol(obs[0]), atol=1e-5)
+    np.testing.assert_allclose(acts[2], pol(obs[2]), atol=1e-5)
+    diff = acts[1] - pol(obs[1])
+    np.testing.assert_allclose(diff[:, -1], 0.5, atol=1e-5)
+    np.testing.assert_allclose(diff[:, :-1], 0.0, atol=1e-5)
+
+
+def test_identical_members_fly_identical_flights_and_a_perturbed_one_does_not(tmp_path):
+    """Every member flies each start in its own env, from the start's exact snapshot: members
+    with the same weights fly bit for bit the same; the unperturbed one flies the policy's
+    own flight."""
+    pop = es.Population(RACE3)
+    task = _task_file(tmp_path, pop.task_spec)
+    starts_env = slung.VecEnv(task, num_envs=2, seed=5, threads=1, mode="eval", auto_reset=False)
+    starts = [starts_env.snapshot(j) for j in range(2)]
+    env = slung.VecEnv(task, num_envs=3 * 2, seed=0, threads=1, mode="eval", auto_reset=False)
+    rng = np.random.default_rng(1)
+    other = pop.theta0 + 0.05 * pop.scale * rng.standard_normal(pop.theta0.size).astype(np.float32)
+    f = es.fly(pop, np.stack([pop.theta0, other, pop.theta0]), env, starts, 1.0)
+    np.testing.assert_array_equal(f["return"][0], f["return"][2])
+    assert not np.array_equal(f["return"][0], f["return"][1])
+    # The policy alone, stepped here, from the first start.
+    pol = mppi.NumpyPolicy(RACE3)
+    plain = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
+    plain.restore(0, starts[0])
+    ret = 0.0
+    for _ in range(50):
+        plain.step(pol(plain.observations()).astype(np.float32))
+        ret += float(plain.rewards()[0])
+    assert f["return"][0, 0] == pytest.approx(ret, rel=1e-4)
+    assert not f["crashed"].any()
+    np.testing.assert_array_equal(f["gates"][0], f["gates"][2])
+
+
+def test_scores_and_ranks():
+    cfg = es.EsConfig(seconds=7.0, crash_cost=2.0, objective="first-lap")
+    flights = {
+        "return": np.zeros((3, 2)),
+        "crashed": np.array([[False, False], [True, False], [False, False]]),
+        "first_lap": np.array([[6.0, 6.2], [np.nan, 6.0], [5.9, 5.9]]),
+    }
+    # A crash before the lap scores the flight's whole length plus the crash cost.
+    np.testing.assert_allclose(es.scores(cfg, flights), [-6.1, -(9.0 + 6.0) / 2, -5.9])
+    ret = es.EsConfig(crash_cost=50.0)
+    flights["return"] = np.array([[80.0, 90.0], [100.0, 100.0], [70.0, 70.0]])
+    np.testing.assert_allclose(es.scores(ret, flights), [85.0, 75.0, 70.0])
+    r = es.centred_ranks(np.array([3.0, -1.0, 7.0, 0.0]))
+    np.testing.assert_allclose(r, [1 / 6, -0.5, 0.5, -1 / 6])
+
+
+def test_settings_are_checked():
+    for bad in (dict(population=3), dict(population=0), dict(starts=0), dict(sigma=0.0), dict(lr=float("nan")),
+                dict(crash_cost=-1.0), dict(objective="lap"), dict(layers="first")):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            es.EsConfig(**bad).validate()
+
+
+def test_last_layer_mask_leaves_the_hidden_layers_alone():
+    pop = es.Population(RACE3)
+    m = pop.mask("last")
+    w, b = pop.layers[-1]
+    assert m.sum() == w.size + b.size and m[-1] == 1 and m[0] == 0
+
+
+def test_a_run_resumes_where_it_stopped_and_exports_what_it_flies(tmp_path, capsys):
+    common = ["--population", "4", "--starts", "2", "--seconds", "0.6", "--sigma", "0.02", "--lr", "0.01",
+              "--export-every", "3"]
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    es.main([RACE3, "--out", str(straight), "--generations", "3", *common])
+    es.main([RACE3, "--out", str(resumed), "--generations", "2", *common])
+    assert "resuming" not in capsys.readouterr().out
+    es.main([RACE3, "--out", str(resumed), "--generations", "3", *common])
+    assert "resuming" in capsys.readouterr().out
+    a, b = np.load(straight / "state.npz"), np.load(resumed / "state.npz")
+    np.testing.assert_array_equal(a["z"], b["z"])
+    assert int(a["generation"]) == 3 and np.abs(a["z"]).max() > 0
+    logs = [json.loads(line) for line in (resumed / "log.jsonl").read_text().splitlines()]
+    assert [g["generation"] for g in logs] == [1, 2, 3]
+    # The exported policy is the run's weights, read back exactly.
+    pop = es.Population(RACE3)
+    exported = es.Population(str(straight / "es_3.onnx"))
+    np.testing.assert_allclose(exported.theta0, pop.theta0 + pop.scale * a["z"].astype(np.float32), atol=1e-6)
+    np.testing.assert_array_equal(exported.mean, pop.mean)
+
+
+def test_a_policy_for_another_task_is_refused(tmp_path):
+    with pytest.raises(SystemExit, match="obs 72"):
+        es.main([RACE3, "--out", str(tmp_path / "x"), "--generations", "1", "--task", "race1"])
