@@ -76,13 +76,16 @@ def test_scores_and_ranks():
     ret = es.EsConfig(crash_cost=50.0)
     flights["return"] = np.array([[80.0, 90.0], [100.0, 100.0], [70.0, 70.0]])
     np.testing.assert_allclose(es.scores(ret, flights), [85.0, 75.0, 70.0])
+    # A lap slower than the target (or none) costs the lap weight per second over it.
+    hinge = es.EsConfig(seconds=7.0, crash_cost=50.0, lap_target=6.0, lap_weight=100.0)
+    np.testing.assert_allclose(es.scores(hinge, flights), [85.0 - 10.0, 75.0 - 50.0, 70.0])
     r = es.centred_ranks(np.array([3.0, -1.0, 7.0, 0.0]))
     np.testing.assert_allclose(r, [1 / 6, -0.5, 0.5, -1 / 6])
 
 
 def test_settings_are_checked():
     for bad in (dict(population=3), dict(population=0), dict(starts=0), dict(sigma=0.0), dict(lr=float("nan")),
-                dict(crash_cost=-1.0), dict(objective="lap"), dict(layers="first")):
+                dict(crash_cost=-1.0), dict(lap_weight=-1.0), dict(lap_target=float("inf")), dict(objective="lap"), dict(layers="first")):
         with pytest.raises(ValueError, match=next(iter(bad))):
             es.EsConfig(**bad).validate()
 

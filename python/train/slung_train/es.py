@@ -16,6 +16,9 @@ One generation:
 - scores each member by the mean over the starts of its summed task reward (progress, lap bonus,
   the task's crash penalty) less `crash_cost` per crash, or, with `--objective first-lap`, of
   minus the first lap time (`seconds` when no lap, plus `crash_cost` for a crash);
+- optionally (`--lap-weight W --lap-target T`) charges W per second that a first lap takes
+  over T (a flight without a lap counts `seconds`), so that the search cannot buy safety with
+  speed beyond that;
 - turns the scores into centred ranks and takes one Adam step on the normalized weights.
 
 The normalizer is kept fixed. Every generation appends a JSON line to `OUT/log.jsonl`; the state
@@ -57,6 +60,9 @@ class EsConfig:
     objective: str = "return"  #: "return" (task reward) or "first-lap" (minus the first lap time)
     layers: str = "all"  #: "all" or "last": which linear layers are perturbed
     start_seed: int = 10_000  #: eval seed of generation 0's starts (then +1 per generation)
+    #: with `lap_weight` > 0: a first lap slower than this [s] (or none) costs `lap_weight` per second over
+    lap_target: float = 0.0
+    lap_weight: float = 0.0  #: cost per second of first lap over `lap_target`, in score units
 
     def validate(self) -> None:
         if self.population < 2 or self.population % 2:
@@ -69,6 +75,10 @@ class EsConfig:
                 raise ValueError(f"es {name} must be finite and > 0, got {v}")
         if not (math.isfinite(self.crash_cost) and self.crash_cost >= 0):
             raise ValueError(f"es crash_cost must be finite and >= 0, got {self.crash_cost}")
+        for name in ("lap_target", "lap_weight"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"es {name} must be finite and >= 0, got {v}")
         if self.objective not in ("return", "first-lap"):
             raise ValueError(f"es objective must be 'return' or 'first-lap', got {self.objective!r}")
         if self.layers not in ("all", "last"):
@@ -164,11 +174,13 @@ def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float) -> dict
 
 def scores(cfg: EsConfig, flights: dict[str, np.ndarray]) -> np.ndarray:
     """Each member's score (higher is better): the mean over its starts."""
+    lap = np.where(np.isnan(flights["first_lap"]), cfg.seconds, flights["first_lap"])
     if cfg.objective == "return":
         per = flights["return"] - cfg.crash_cost * flights["crashed"]
     else:
-        lap = np.where(np.isnan(flights["first_lap"]), cfg.seconds, flights["first_lap"])
         per = -(lap + cfg.crash_cost * flights["crashed"])
+    if cfg.lap_weight > 0:
+        per = per - cfg.lap_weight * np.maximum(0.0, lap - cfg.lap_target)
     return per.mean(axis=1)
 
 
