@@ -85,7 +85,7 @@ def test_scores_and_ranks():
 
 def test_settings_are_checked():
     for bad in (dict(population=3), dict(population=0), dict(starts=0), dict(sigma=0.0), dict(lr=float("nan")),
-                dict(crash_cost=-1.0), dict(lap_weight=-1.0), dict(lap_target=float("inf")), dict(objective="lap"), dict(layers="first")):
+                dict(crash_cost=-1.0), dict(lap_weight=-1.0), dict(lap_target=float("inf")), dict(objective="lap"), dict(openings="none"), dict(layers="first")):
         with pytest.raises(ValueError, match=next(iter(bad))):
             es.EsConfig(**bad).validate()
 
@@ -121,3 +121,20 @@ def test_a_run_resumes_where_it_stopped_and_exports_what_it_flies(tmp_path, caps
 def test_a_policy_for_another_task_is_refused(tmp_path):
     with pytest.raises(SystemExit, match="obs 72"):
         es.main([RACE3, "--out", str(tmp_path / "x"), "--generations", "1", "--task", "race1"])
+
+
+def test_train_openings_make_a_near_miss_a_crash(tmp_path):
+    """With `openings = "train"` the flights fly as training episodes, against openings shrunk by
+    the task's margin: a margin wider than half the opening turns the first gate into a wall."""
+    pop = es.Population(RACE3)
+    spec = pop.task_spec.replace("train_gate_margin_m = 0.1", "train_gate_margin_m = 0.7")
+    assert spec != pop.task_spec
+    task = _task_file(tmp_path, spec)
+    starts_env = slung.VecEnv(task, num_envs=2, seed=5, threads=1, mode="eval", auto_reset=False)
+    env = slung.VecEnv(task, num_envs=2, seed=0, threads=1, mode="eval", auto_reset=False)
+    flights = {}
+    for openings in ("eval", "train"):
+        starts = [starts_env.snapshot(j).with_training(openings == "train") for j in range(2)]
+        flights[openings] = es.fly(pop, pop.theta0[None], env, starts, 1.0)
+    assert not flights["eval"]["crashed"].any() and (flights["eval"]["gates"] >= 1).all()
+    assert flights["train"]["crashed"].all() and (flights["train"]["gates"] == 0).all()

@@ -9,7 +9,8 @@ scored exactly as it would be evaluated, deterministically, crashes included.
 
 One generation:
 - draws `starts` eval starts (eval mode, seed `start_seed + generation`: fresh starts every
-  generation, never the seeds 0 and 1 that `slung eval` reports);
+  generation, never the seeds 0 and 1 that `slung eval` reports), flown against the real
+  openings or, with `--openings train`, against those shrunk by the task's training margin;
 - flies the current weights (member 0) and `population` perturbed copies, `θ ± σ s ε` in
   antithetic pairs, from each of those starts for `seconds` (all in one vectorized env); `s` is
   each weight tensor's RMS, so σ is relative;
@@ -63,6 +64,9 @@ class EsConfig:
     #: with `lap_weight` > 0: a first lap slower than this [s] (or none) costs `lap_weight` per second over
     lap_target: float = 0.0
     lap_weight: float = 0.0  #: cost per second of first lap over `lap_target`, in score units
+    #: "eval": the flights see the real openings; "train": they fly as training episodes, so the
+    #: task's `train_gate_margin_m` shrinks the openings (a near miss counts as a crash)
+    openings: str = "eval"
 
     def validate(self) -> None:
         if self.population < 2 or self.population % 2:
@@ -81,6 +85,8 @@ class EsConfig:
                 raise ValueError(f"es {name} must be finite and >= 0, got {v}")
         if self.objective not in ("return", "first-lap"):
             raise ValueError(f"es objective must be 'return' or 'first-lap', got {self.objective!r}")
+        if self.openings not in ("eval", "train"):
+            raise ValueError(f"es openings must be 'eval' or 'train', got {self.openings!r}")
         if self.layers not in ("all", "last"):
             raise ValueError(f"es layers must be 'all' or 'last', got {self.layers!r}")
 
@@ -267,7 +273,7 @@ def main(argv: list[str] | None = None) -> dict:
             eps = rng.standard_normal((pairs, n)).astype(np.float32) * mask
             starts_env = slung.VecEnv(task, num_envs=cfg.starts, seed=cfg.start_seed + gen, threads=1, mode="eval",
                                       auto_reset=False)
-            starts = [starts_env.snapshot(j) for j in range(cfg.starts)]
+            starts = [starts_env.snapshot(j).with_training(cfg.openings == "train") for j in range(cfg.starts)]
             centre = pop.theta0 + pop.scale * z.astype(np.float32)
             step = cfg.sigma * pop.scale * eps
             theta = np.concatenate([centre[None], centre + step, centre - step]).astype(np.float32)
