@@ -116,6 +116,17 @@ def test_a_run_resumes_where_it_stopped_and_exports_what_it_flies(tmp_path, caps
     exported = es.Population(str(straight / "es_3.onnx"))
     np.testing.assert_allclose(exported.theta0, pop.theta0 + pop.scale * a["z"].astype(np.float32), atol=1e-6)
     np.testing.assert_array_equal(exported.mean, pop.mean)
+    # `scan` evaluates a run's exported policies as they are.
+    from conftest import slung_bin
+
+    from slung_train import scan
+
+    if not slung_bin().is_file():
+        pytest.skip(f"no slung binary at {slung_bin()}")
+    results = scan.main([str(straight), "--every", "3", "--episodes", "1", "--slung", str(slung_bin()), "--best"])
+    assert [it for it, _ in results] == [3] and results[0][1]["episodes"] == 1
+    assert results[0][1]["policy"].endswith("es_3.onnx")
+    assert f"best: {straight / 'es_3.onnx'}" in capsys.readouterr().out
 
 
 def test_a_policy_for_another_task_is_refused(tmp_path):

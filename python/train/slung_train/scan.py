@@ -5,7 +5,8 @@ picked by evaluating many checkpoints rather than taking the last one. For each
 `RUN/model_N.pt` (N a multiple of `--every`, at least `--from`) this exports
 `RUN/scan/model_N.onnx`, runs `slung eval --policy … --episodes E --seed S --json
 RUN/scan/model_N.json`, and prints one line per checkpoint. Reports already in `RUN/scan/`
-are reused, so the command can be re-run while training goes on.
+are reused, so the command can be re-run while training goes on. A run of `slung_train.es`
+holds `RUN/es_N.onnx` instead: those are evaluated as they are.
 
     python -m slung_train.scan runs/race1-e --every 100 --from 4300
 
@@ -43,23 +44,24 @@ def _slung_binary(explicit: str | None) -> str:
 
 def _checkpoints(run: Path, every: int, start: int) -> list[tuple[int, Path]]:
     found = []
-    for p in run.glob("model_*.pt"):
-        m = re.fullmatch(r"model_(\d+)\.pt", p.name)
+    for p in [*run.glob("model_*.pt"), *run.glob("es_*.onnx")]:
+        m = re.fullmatch(r"(?:model_(\d+)\.pt|es_(\d+)\.onnx)", p.name)
         if m:
-            it = int(m.group(1))
+            it = int(m.group(1) or m.group(2))
             if it >= start and it % every == 0:
                 found.append((it, p))
     return sorted(found)
 
 
 def evaluate(ckpt: Path, out_dir: Path, slung: str, episodes: int, seed: int, task: str | None) -> dict[str, Any]:
-    """Exports `ckpt` (if not done yet) and returns its `slung eval --json` report."""
+    """Exports `ckpt` (if not done yet; an `.onnx` file is evaluated as it is) and returns its
+    `slung eval --json` report."""
     out_dir.mkdir(parents=True, exist_ok=True)
     suffix = "" if task is None else "." + Path(task).stem
     report = out_dir / f"{ckpt.stem}{suffix}.e{episodes}.s{seed}.json"
     if report.exists():
         return json.loads(report.read_text())
-    onnx = out_dir / f"{ckpt.stem}.onnx"
+    onnx = ckpt if ckpt.suffix == ".onnx" else out_dir / f"{ckpt.stem}.onnx"
     if not onnx.exists():
         export_checkpoint(str(ckpt), str(onnx))
     cmd = [slung, "eval", "--policy", str(onnx), "--episodes", str(episodes), "--seed", str(seed), "--json", str(report)]
@@ -82,7 +84,7 @@ def _rank_key(rep: dict[str, Any]) -> tuple:
 
 def main(argv: list[str] | None = None) -> list[tuple[int, dict[str, Any]]]:
     p = argparse.ArgumentParser(prog="python -m slung_train.scan", description=__doc__.split("\n\n")[0])
-    p.add_argument("run", help="run directory holding model_N.pt checkpoints")
+    p.add_argument("run", help="run directory holding model_N.pt checkpoints (or es_N.onnx policies)")
     p.add_argument("--every", type=int, default=100, help="evaluate iterations that are multiples of this")
     p.add_argument("--from", dest="start", type=int, default=0, help="first iteration to evaluate")
     p.add_argument("--episodes", type=int, default=20)
@@ -96,7 +98,7 @@ def main(argv: list[str] | None = None) -> list[tuple[int, dict[str, Any]]]:
     run = Path(args.run)
     ckpts = _checkpoints(run, args.every, args.start)
     if not ckpts:
-        raise SystemExit(f"{run}: no model_N.pt with N ≥ {args.start} and N % {args.every} == 0")
+        raise SystemExit(f"{run}: no model_N.pt or es_N.onnx with N ≥ {args.start} and N % {args.every} == 0")
     slung = _slung_binary(args.slung)
     print(f"{'iteration':>9} {'crashes':>7} {'3 clean':>7} {'laps':>5} {'gates':>6} {'first best':>10} {'first mean':>10} {'lap best':>8} {'lap mean':>8}")
     results = []
@@ -113,7 +115,7 @@ def main(argv: list[str] | None = None) -> list[tuple[int, dict[str, Any]]]:
         )
     if args.best:
         it, rep = min(results, key=lambda r: _rank_key(r[1]))
-        print(f"best: {run / f'model_{it}.pt'}")
+        print(f"best: {dict(ckpts)[it]}")
     return results
 
 
