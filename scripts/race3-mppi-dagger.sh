@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# race3: distil an MPPI planner around the shipped policy into a policy, in DAgger rounds
+# race3: distil an MPPI planner around the PPO race3 (`race3n-b` 31900, shipped before the ES
+# stage) into a policy, in DAgger rounds
 # (docs/race.md, "A planner on the simulator, distilled"). Round k, on two cores at once:
-#   A: the planner around the shipped race3 labels the flight of student bc_k (every step flown by it),
+#   A: the planner around that policy labels the flight of student bc_k (every step flown by it),
 #   B: the planner around bc_k itself flies, half of the steps by bc_k;
 # both plan against the 0.1 m training margin (configs/race3_cont2_m10.toml). Then bc_{k+1} is fitted
 # to every dataset so far and evaluated (20 episodes, seed 0). Resumable: a round whose datasets
@@ -22,7 +23,7 @@ for ((k = first; k <= last; k++)); do
   [[ -f "$student" ]] || { echo "missing $student" >&2; exit 1; }
   a="$out/r${k}a.npz"; b="$out/r${k}b.npz"
   pids=()
-  [[ -f "$a" ]] || { "$py" -m slung_train.mppi policies/race3.onnx "${plan[@]}" --episodes 16 --seed $((1000 + 10 * k)) \
+  [[ -f "$a" ]] || { "$py" -m slung_train.mppi policies/checkpoints/race3n-b_31900.onnx "${plan[@]}" --episodes 16 --seed $((1000 + 10 * k)) \
       --student "$student" --policy-share 1.0 --dataset "$a.part.npz" --json "$out/r${k}a.json" > "$out/r${k}a.log" 2>&1 \
       && mv "$a.part.npz" "$a" & pids+=($!); }
   [[ -f "$b" ]] || { "$py" -m slung_train.mppi "$student" "${plan[@]}" --episodes 8 --seed $((1001 + 10 * k)) \
@@ -30,7 +31,7 @@ for ((k = first; k <= last; k++)); do
       && mv "$b.part.npz" "$b" & pids+=($!); }
   for p in "${pids[@]}"; do wait "$p"; done
   next="$out/bc$((k + 1)).onnx"
-  "$py" -m slung_train.distill policies/race3.onnx $(ls "$out"/*.npz | grep -v part) --keep-crashed --epochs 40 \
+  "$py" -m slung_train.distill policies/checkpoints/race3n-b_31900.onnx $(ls "$out"/*.npz | grep -v part) --keep-crashed --epochs 40 \
       --out "$next" > "$out/bc$((k + 1)).log" 2>&1
   "$slung" eval --policy "$next" --episodes 20 --json "$out/bc$((k + 1))_eval.json" | tail -1 | sed "s|^|bc$((k + 1)): |" | tee -a "$out/dagger.log"
 done

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # race3: DAgger with a student that observes its previous action (docs/race.md, "The previous
-# action as an input"). The expert is the carried-plan MPPI around the shipped policy (warm start,
-# 256 samples, 50 + 25 steps, knots every 10, sigma 0.3, the critic of race3an-03 400), which flew
+# action as an input"). The expert is the carried-plan MPPI around the PPO race3 (`race3n-b`
+# 31900, shipped before the ES stage; warm start, 256 samples, 50 + 25 steps, knots every 10,
+# sigma 0.3, the critic of race3an-03 400), which flew
 # session 15's 22 planned flights without a crash (runs/mppi/d0_s100.npz, d0_s200.npz: round 0).
 # Its label depends on the plan it carries; the previous action shows most of that plan. The
 # students observe the race3 task plus `[observation] previous_action` (84 values), fitted from
-# the shipped policy grown with zero weights (`distill --previous-action`).
+# that policy grown with zero weights (`distill --previous-action`).
 # Round 0: the expert flies 16 flights alone; with ROUND0 set (default for TAG=p: session 15's
 # two datasets) those are used instead and the script starts at round 1. Round k >= 1: the
 # student ${TAG}s_k flies all steps in 8 flights and half of them in 8 more while the expert
@@ -20,7 +21,7 @@ cd "$here"
 py="${PY:-$HOME/.cache/slung/venv/bin/python}"
 slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"
 out="${OUT:-runs/pa}"
-expert="${EXPERT:-policies/race3.onnx}"
+expert="${EXPERT:-policies/checkpoints/race3n-b_31900.onnx}"
 critic="${CRITIC:-policies/checkpoints/race3an-03_model_400.pt}"
 tag="${TAG:-p}"; base="${SEED_BASE:-5000}"
 if [[ "$tag" == p ]]; then default0="runs/mppi/d0_s100.npz runs/mppi/d0_s200.npz"; else default0=""; fi

@@ -114,7 +114,12 @@ for what in "$@"; do
       train --resume runs/race3c-b/model_21800.pt --task configs/race3_cont2.toml --iterations 2300 --threads 1 --out runs/race3c-e --save-interval 100 --no-export --max-std 1.0 --entropy-coef 0.0
       train --resume runs/race3c-e/model_24100.pt --task configs/race3_cont2.toml --iterations 2600 --threads 1 --out runs/race3n-a --save-interval 100 --no-export --reset-std 0.08 --max-std 0.1 --entropy-coef 0.0 --schedule fixed --lr 5e-6
       train --resume runs/race3n-a/model_26700.pt --task configs/race3_cont2.toml --iterations 5200 --threads 1 --out runs/race3n-b --save-interval 100 --no-export --reset-std 0.04 --max-std 0.05 --entropy-coef 0.0 --schedule fixed --lr 2.5e-6
-      python_m slung_train.export runs/race3n-b/model_31900.pt --out policies/race3.onnx ;;
+      python_m slung_train.export runs/race3n-b/model_31900.pt --out policies/checkpoints/race3n-b_31900.onnx
+      # Then DAgger into a student observing its previous action (qs5), and evolution
+      # strategies on its weights (policies/README.md, "DAgger and ES").
+      TAG=q SEED_BASE=6000 PLAN_EXTRA="--plan-task configs/race3_cont2_m10.toml" scripts/race3-prev-dagger.sh 0 4
+      cp runs/pa/qs5.onnx policies/checkpoints/race3-qs5.onnx
+      FINAL=70 OUT=policies/race3.onnx scripts/race3-es.sh ;;
     race3-scratch)
       # Not shipped: race3 from scratch on Split-S (docs/race.md, "race3 from scratch at lower
       # action noise"): 1500 iterations under the seed's reward with demo starts, 2000 under the

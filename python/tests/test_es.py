@@ -1,5 +1,5 @@
-"""`slung_train.es`: evolution strategies on an exported policy's weights, on the shipped race3
-policy (short flights, small populations)."""
+"""`slung_train.es`: evolution strategies on an exported policy's weights, on the PPO race3
+policy shipped before the ES stage (short flights, small populations)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,9 @@ pytest.importorskip("onnx")
 
 from slung_train import es, mppi  # noqa: E402
 
-RACE3 = str(REPO / "policies" / "race3.onnx")
+# The PPO race3 policy shipped before the ES stage (72 observations), with the critic of
+# policies/checkpoints/race3an-03_model_400.pt fitted to it.
+RACE3 = str(REPO / "policies" / "checkpoints" / "race3n-b_31900.onnx")
 
 
 def _task_file(tmp_path, spec: str) -> str:

@@ -1,5 +1,6 @@
 """`slung_train.mppi` (a sampling planner on the exact simulator) and `slung_train.distill`
-(fitting a policy to the planner's actions), on the shipped race3 policy."""
+(fitting a policy to the planner's actions), on the PPO race3 policy (`race3n-b` 31900, shipped
+before the ES stage)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,9 @@ pytest.importorskip("onnx")
 from slung_train import distill, mppi  # noqa: E402
 from slung_train.onnx_import import read_policy  # noqa: E402
 
-RACE3 = str(REPO / "policies" / "race3.onnx")
+# The PPO race3 policy shipped before the ES stage (72 observations), with the critic of
+# policies/checkpoints/race3an-03_model_400.pt fitted to it.
+RACE3 = str(REPO / "policies" / "checkpoints" / "race3n-b_31900.onnx")
 
 
 def _task_file(tmp_path, policy: mppi.NumpyPolicy) -> str:
