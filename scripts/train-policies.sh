@@ -119,7 +119,7 @@ for what in "$@"; do
       # strategies on its weights (policies/README.md, "DAgger and ES").
       TAG=q SEED_BASE=6000 PLAN_EXTRA="--plan-task configs/race3_cont2_m10.toml" scripts/race3-prev-dagger.sh 0 4
       cp runs/pa/qs5.onnx policies/checkpoints/race3-qs5.onnx
-      FINAL=70 OUT=policies/race3.onnx scripts/race3-es.sh ;;
+      OUT=policies/race3.onnx scripts/race3-es.sh ;;
     race3-scratch)
       # Not shipped: race3 from scratch on Split-S (docs/race.md, "race3 from scratch at lower
       # action noise"): 1500 iterations under the seed's reward with demo starts, 2000 under the
