@@ -101,12 +101,12 @@ class Population:
         self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in p["layers"]]
         self.task_spec = p["task_spec"]
         self.obs_dim, self.act_dim = p["obs_dim"], p["act_dim"]
-        self.shapes = [a.shape for w, b in self.layers for a in (w, b)]
-        self.sizes = [int(np.prod(s)) for s in self.shapes]
-        #: per-entry scale: the RMS of the tensor the entry belongs to
+        tensors = [a for w, b in self.layers for a in (w, b)]
+        self.shapes = [a.shape for a in tensors]
+        self.sizes = [a.size for a in tensors]
+        #: per-entry scale: the RMS of the tensor the entry belongs to (at least 1e-3)
         self.scale = np.concatenate(
-            [np.full(n, max(float(np.sqrt(np.mean(a.astype(np.float64) ** 2))), 1e-3), np.float32)
-             for n, a in zip(self.sizes, (a for w, b in self.layers for a in (w, b)))]
+            [np.full(a.size, max(float(np.sqrt(np.mean(a.astype(np.float64) ** 2))), 1e-3), np.float32) for a in tensors]
         )
         self.theta0 = self.flat(self.layers)
 
@@ -123,14 +123,11 @@ class Population:
 
     def unflat(self, theta: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """`theta` of shape (P, n) as per-member layers [(W (P, out, in), b (P, out))]."""
-        out, k = [], 0
-        tensors = []
+        tensors, k = [], 0
         for shape, n in zip(self.shapes, self.sizes):
             tensors.append(theta[:, k:k + n].reshape(theta.shape[0], *shape))
             k += n
-        for i in range(0, len(tensors), 2):
-            out.append((tensors[i], tensors[i + 1]))
-        return out
+        return list(zip(tensors[0::2], tensors[1::2]))
 
     def act(self, layers, obs: np.ndarray) -> np.ndarray:
         """Actions (P, K, act) of the P members' weights on observations (P, K, obs)."""
