@@ -1,4 +1,5 @@
-//! Vectorized env contracts: determinism across thread counts, auto-reset, invalid actions.
+//! Vectorized env contracts: determinism across thread counts and chunkings, auto-reset,
+//! invalid actions, snapshots. Training-start strategies: tests/starts.rs.
 
 use slung_tasks::{ResetMode, Rng, Task};
 use slung_vecenv::{VecEnv, VecEnvConfig};
@@ -44,6 +45,46 @@ fn results_are_bit_identical_across_thread_counts() {
     assert!(
         resets > 10,
         "random actions should crash some envs ({resets})"
+    );
+}
+
+/// Thread counts that give different chunkings (N = 150: chunks of 64, 50 and 22 envs; see
+/// the crate docs) still give bit-identical observations, rewards, flags, states, episode
+/// bookkeeping and logs, with auto-resets along the way.
+#[test]
+fn results_do_not_depend_on_the_chunking() {
+    let mut envs: Vec<VecEnv> = [1, 3, 7].map(|t| env("hover3", 150, 7, t)).into();
+    let mut rng = Rng::new(4, 4);
+    let mut finished = 0;
+    for _ in 0..200 {
+        let act = random_actions(&mut rng, 150 * 12);
+        for e in &mut envs {
+            e.step(&act).unwrap();
+        }
+        let (a, rest) = envs.split_first().unwrap();
+        for b in rest {
+            assert_eq!(a.observations(), b.observations());
+            assert_eq!(a.rewards(), b.rewards());
+            assert_eq!(a.terminated(), b.terminated());
+            assert_eq!(a.truncated(), b.truncated());
+            assert_eq!(a.episode_lengths(), b.episode_lengths());
+        }
+        finished += (0..150).filter(|&i| a.finished(i).is_some()).count();
+    }
+    let logs: Vec<_> = envs.iter_mut().map(|e| e.take_log()).collect();
+    for (b, log) in envs[1..].iter().zip(&logs[1..]) {
+        assert_eq!(envs[0].states(), b.states());
+        for i in 0..150 {
+            assert_eq!(
+                format!("{:?}", envs[0].episode(i)),
+                format!("{:?}", b.episode(i))
+            );
+        }
+        assert_eq!(&logs[0], log);
+    }
+    assert!(
+        finished > 10,
+        "random actions should end some episodes ({finished})"
     );
 }
 
@@ -133,152 +174,6 @@ fn eval_mode_freezes_finished_envs() {
     assert_eq!(e.rewards()[0], 0.0);
     e.reset();
     assert!(e.is_active(0));
-}
-
-/// Race training with distributed initialization and the curriculum on: still bit-identical
-/// across thread counts (the segment pool is updated in env order after each step).
-#[test]
-fn race_training_strategies_are_deterministic_across_thread_counts() {
-    let mut a = env("race3", 64, 5, 1);
-    let mut b = env("race3", 64, 5, 2);
-    let mut rng = Rng::new(3, 3);
-    for _ in 0..200 {
-        // Mostly hover thrust with noise: some envs live long enough to save states, some crash.
-        let act: Vec<f32> = (0..64 * 12)
-            .map(|k| {
-                if k % 4 == 3 {
-                    -0.2 + 0.3 * rng.uniform(-1.0, 1.0) as f32
-                } else {
-                    0.3 * rng.uniform(-1.0, 1.0) as f32
-                }
-            })
-            .collect();
-        a.step(&act).unwrap();
-        b.step(&act).unwrap();
-        assert_eq!(a.observations(), b.observations());
-        assert_eq!(a.rewards(), b.rewards());
-    }
-    assert_eq!(a.states(), b.states());
-}
-
-/// The curriculum level rises linearly with steps taken and saturates at 1; distributed
-/// initialization restarts some envs away from the start pose once states are saved.
-#[test]
-fn curriculum_rises_and_distributed_init_restarts_mid_track() {
-    let task = Task::builtin("race1").unwrap();
-    let ramp = task.race_config().unwrap().curriculum.ramp_steps;
-    let mut e = VecEnv::new(
-        task,
-        VecEnvConfig {
-            num_envs: 50,
-            seed: 1,
-            threads: 1,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    assert_eq!(e.curriculum_level(), 0.0);
-    e.set_steps_taken(ramp / 2);
-    assert!((e.curriculum_level() - 0.5).abs() < 1e-12);
-    e.set_steps_taken(10 * ramp);
-    assert_eq!(e.curriculum_level(), 1.0);
-    e.set_steps_taken(0);
-    // Fly the payload toward gate 1 with a crude open-loop action so states get saved, then
-    // let envs crash; count resets that did not start at the start pose.
-    let mut rng = Rng::new(0, 0);
-    let mut mid_track = 0;
-    for _ in 0..600 {
-        let act: Vec<f32> = (0..50 * 4)
-            .map(|k| {
-                if k % 4 == 3 {
-                    0.2 * rng.uniform(-1.0, 1.0) as f32 - 0.1
-                } else {
-                    0.4 * rng.uniform(-1.0, 1.0) as f32
-                }
-            })
-            .collect();
-        e.step(&act).unwrap();
-        for i in 0..50 {
-            if e.episode_lengths()[i] == 0 && !e.episode(i).from_start {
-                mid_track += 1;
-            }
-        }
-    }
-    assert!(mid_track > 0, "some resets must come from saved states");
-}
-
-/// Demo starts: refused with a clear error when malformed; with fraction 1 every training
-/// auto-reset starts mid-lap at a demo's gate, and eval envs ignore them.
-#[test]
-fn demo_starts_are_validated_and_used_by_training_resets() {
-    use slung_tasks::race::DemoStart;
-    let demo = |gate| DemoStart {
-        position: glam::DVec3::new(0.0, 0.0, 3.0),
-        velocity: glam::DVec3::new(4.0, 0.0, 0.0),
-        thrust_dir: glam::DVec3::Z,
-        next_gate: gate,
-    };
-    let mut hover = env("hover1", 4, 0, 1);
-    let e = hover.set_demo_starts(vec![demo(0)], 0.5).unwrap_err();
-    assert!(e.to_string().contains("not a race task"), "{e}");
-    let mut race = env("race1", 16, 0, 1);
-    let e = race.set_demo_starts(vec![demo(0)], 1.5).unwrap_err();
-    assert!(e.to_string().contains("demo_fraction"), "{e}");
-    let e = race
-        .set_demo_starts(vec![demo(0), demo(9)], 0.5)
-        .unwrap_err();
-    assert!(
-        e.to_string().contains("start 1") && e.to_string().contains("next gate 9"),
-        "{e}"
-    );
-    let mut nan = demo(0);
-    nan.velocity.y = f64::NAN;
-    let e = race.set_demo_starts(vec![demo(1), nan], 0.5).unwrap_err();
-    assert!(
-        e.to_string().contains("start 1") && e.to_string().contains("finite"),
-        "{e}"
-    );
-    let e = race.set_demo_starts(vec![], 0.5).unwrap_err();
-    assert!(e.to_string().contains("no starts"), "{e}");
-    race.set_demo_starts(vec![], 0.0).unwrap();
-    assert_eq!(race.demo_starts(), None);
-    race.set_demo_starts(vec![demo(5)], 1.0).unwrap();
-    assert_eq!(race.demo_starts(), Some((1, 1.0)));
-    // Zero thrust: every env falls and crashes; each restart is on the demo.
-    let act = vec![-1.0f32; 16 * 4];
-    let mut restarts = 0;
-    for _ in 0..200 {
-        race.step(&act).unwrap();
-        for i in 0..16 {
-            if race.finished(i).is_some() {
-                restarts += 1;
-                let ep = race.episode(i);
-                assert!(!ep.from_start && ep.next_gate == 5);
-            }
-        }
-    }
-    assert!(restarts >= 16, "{restarts} restarts");
-    let mut eval = VecEnv::new(
-        Task::builtin("race1").unwrap(),
-        VecEnvConfig {
-            num_envs: 4,
-            mode: ResetMode::Eval,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    eval.set_demo_starts(vec![demo(5)], 1.0).unwrap();
-    let mut eval_restarts = 0;
-    for _ in 0..200 {
-        eval.step(&act[..16]).unwrap();
-        for i in 0..4 {
-            if eval.finished(i).is_some() && eval.is_active(i) {
-                eval_restarts += 1;
-                assert!(eval.episode(i).from_start && eval.episode(i).next_gate == 0);
-            }
-        }
-    }
-    assert!(eval_restarts >= 4, "{eval_restarts} eval restarts");
 }
 
 /// A snapshot restored into other envs (of this VecEnv and of another with a different seed
