@@ -1,4 +1,4 @@
-"""Type stubs of the `slung` extension module (see crates/python/src/lib.rs)."""
+"""Type stubs of the `slung` extension module (crates/python/src: vecenv.rs, snapshot.rs)."""
 
 from collections.abc import Sequence
 
