@@ -8,8 +8,8 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}"
-echo "== cargo test (workspace, release)"
-cargo test --release --workspace --exclude slung-python
+echo "== cargo test (the workspace's default members: all crates but crates/python; release)"
+cargo test --release
 echo "== python: venv + slung module"
 venv="$("$here/scripts/build-python.sh" | tail -n 1)"
 cargo build --release -p slung-cli
