@@ -209,8 +209,8 @@ fn demo_starts_are_validated_and_used_by_training_resets() {
 
 /// Distributed initialization: a training restart away from the start pose happens only once
 /// an episode has crashed in a segment holding saved states; it restarts in the segment of the
-/// latest crash (env order), from a state saved there (every `save_every` steps of an env's
-/// episode), moved by at most the start disturbance per axis.
+/// latest crash (the last in env order of the previous steps), from a state saved there (every
+/// `save_every` steps of an env's episode), moved by at most the start disturbance per axis.
 #[test]
 fn distributed_init_restarts_in_the_latest_crash_segment_from_saved_states() {
     let mut e = env("race1", 50, 1, 2);
@@ -218,6 +218,14 @@ fn distributed_init_restarts_in_the_latest_crash_segment_from_saved_states() {
     let every = rc.distributed_init.save_every;
     let gates = e.task().track().unwrap().len();
     let (n, ad) = (e.num_envs(), e.act_dim());
+    // Spread the envs over the segments (their next gate), so that crashes and saved states
+    // fall in several segments.
+    for i in 0..n {
+        let mut snap = e.snapshot(i).unwrap();
+        snap.episode.next_gate = (i % gates) as u32;
+        e.restore(i, &snap).unwrap();
+    }
+    let mut restart_segments = std::collections::BTreeSet::new();
     // Payload positions of the states the pool saved, per segment (a superset: the pool's
     // ring buffers forget the oldest), and the latest crash's segment.
     let mut saved: Vec<Vec<[f64; 3]>> = vec![Vec::new(); gates];
@@ -246,6 +254,7 @@ fn distributed_init_restarts_in_the_latest_crash_segment_from_saved_states() {
                 mid_track += 1;
                 let seg = seg_before.expect("a mid-track restart before any crash");
                 assert_eq!(ep.next_gate, seg);
+                restart_segments.insert(seg);
                 let p = &e.state(i)[..3];
                 let near = saved[seg as usize][..saved_before[seg as usize]]
                     .iter()
@@ -261,6 +270,10 @@ fn distributed_init_restarts_in_the_latest_crash_segment_from_saved_states() {
     assert!(
         from_start > 0,
         "start_fraction keeps some resets at the start pose"
+    );
+    assert!(
+        restart_segments.len() > 1,
+        "restarts in one segment only: {restart_segments:?}"
     );
 }
 
