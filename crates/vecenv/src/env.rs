@@ -101,7 +101,8 @@ impl VecEnv {
         self.starts.demo()
     }
 
-    /// Control steps taken by each env since construction (drives the curriculum).
+    /// Control steps taken by each env since construction or the last
+    /// [`VecEnv::set_steps_taken`] (drives the curriculum).
     pub fn steps_taken(&self) -> u64 {
         self.starts.steps_taken()
     }
@@ -193,7 +194,7 @@ impl VecEnv {
 
     /// Episode statistics since the last call, as `(name, value)` pairs:
     /// `episode/count`; when episodes finished, the means `episode/return`,
-    /// `episode/length_s` [s], `reward/<term>` (the term's mean per step) and, race tasks,
+    /// `episode/length_s` (seconds), `reward/<term>` (the term's mean per step) and, race tasks,
     /// `episode/gates_passed` and `episode/laps`; race tasks `train/curriculum_level`; the
     /// totals `episode/crash_ground`, `episode/crash_wall`, `episode/crash_gate`,
     /// `episode/diverged`, `episode/timeouts`, `env/invalid_actions` and `env/steps` (env
