@@ -11,7 +11,7 @@ baseline. Only datasets whose every step flew the planned action are valid here 
 `--policy-share`), e.g. `runs/mppi/d0_s100.npz` and `d0_s200.npz`, written by the commands in
 `docs/results/mppi/plan_d0_*.log`.
 
-    [SPLIT=0] python scripts/mppi-previous-action.py DATASET.npz...
+    [SPLIT=0] python experiments/scripts/mppi-previous-action.py DATASET.npz...
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ the variance across the draws and of the squared difference between the draws' m
 policy's own action (clipped actions, normalized units, mean over the 12 entries). The state's
 own correction squared is about the second minus a quarter of the first.
 
-    PYTHONPATH=python/train python scripts/mppi-fresh-noise.py [POLICY.onnx]
+    PYTHONPATH=python/train python experiments/scripts/mppi-fresh-noise.py [POLICY.onnx]
 """
 
 from __future__ import annotations

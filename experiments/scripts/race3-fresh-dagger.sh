@@ -12,7 +12,7 @@
 # TAG=h SEED_BASE=4000 PLAN_EXTRA="--antithetic 1 --danger-average 8" DISTILL_EXTRA="--danger-only".
 # Usage: [TAG=f SEED_BASE=2000 PLAN_EXTRA= DISTILL_EXTRA=] scripts/race3-fresh-dagger.sh FIRST_ROUND LAST_ROUND
 set -euo pipefail
-here="$(cd "$(dirname "$0")/.." && pwd)"
+here="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$here"
 py="${PY:-$HOME/.cache/slung/venv/bin/python}"
 slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"

@@ -7,7 +7,7 @@ carries and once with a fresh (zero) plan, and prints the mean squared differenc
 clipped actions (normalized units, mean over the 12 entries): across the draws (sampling
 noise), carried against fresh plan, and planned against the policy's own action.
 
-    PYTHONPATH=python/train python scripts/mppi-label-consistency.py
+    PYTHONPATH=python/train python experiments/scripts/mppi-label-consistency.py
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@
 # to every dataset so far and evaluated (20 episodes, seed 0). Resumable: a round whose datasets
 # exist is not collected again. Usage: scripts/race3-mppi-dagger.sh FIRST_ROUND LAST_ROUND
 set -euo pipefail
-here="$(cd "$(dirname "$0")/.." && pwd)"
+here="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$here"
 py="${PY:-$HOME/.cache/slung/venv/bin/python}"
 slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"
