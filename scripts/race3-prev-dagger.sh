@@ -1,19 +1,21 @@
 #!/usr/bin/env bash
-# race3: DAgger with a student that observes its previous action (docs/race.md, "The previous
-# action as an input"). The expert is the carried-plan MPPI around the PPO race3 (`race3n-b`
-# 31900, shipped before the ES stage; warm start, 256 samples, 50 + 25 steps, knots every 10,
-# sigma 0.3, the critic of race3an-03 400), which flew
-# session 15's 22 planned flights without a crash (runs/mppi/d0_s100.npz, d0_s200.npz: round 0).
-# Its label depends on the plan it carries; the previous action shows most of that plan. The
-# students observe the race3 task plus `[observation] previous_action` (84 values), fitted from
-# that policy grown with zero weights (`distill --previous-action`).
+# race3: DAgger with a student that observes its previous action (experiments/notes/race-diary.md,
+# "The previous action as an input"). The expert is the carried-plan MPPI around the PPO race3
+# (`race3n-b` 31900, shipped before the ES stage; warm start, 256 samples, 50 + 25 steps, knots
+# every 10, sigma 0.3, the critic of race3an-03 400: runs/race3an-03/model_400.pt, which
+# `scripts/train-policies.sh race3` trains first), which flew session 15's 22 planned flights
+# without a crash (runs/mppi/d0_s100.npz, d0_s200.npz: round 0;
+# experiments/scripts/race3-mppi-dagger.sh). Its label depends on the plan it carries; the previous
+# action shows most of that plan. The students observe the race3 task plus `[observation]
+# previous_action` (84 values), fitted from that policy grown with zero weights (`distill
+# --previous-action`): the task of policies/recipes/race3/es.toml.
 # Round 0: the expert flies 16 flights alone; with ROUND0 set (default for TAG=p: session 15's
 # two datasets) those are used instead and the script starts at round 1. Round k >= 1: the
 # student ${TAG}s_k flies all steps in 8 flights and half of them in 8 more while the expert
 # labels every state. After each round ${TAG}s_{k+1} is fitted to ROUND0 and all of the TAG's
 # datasets so far and evaluated (20 episodes, seed 0). Resumable: a round whose datasets exist
 # is not collected again. PLAN_EXTRA goes to the planner, e.g. "--plan-task
-# configs/race3_cont2_m10.toml" (TAG=q: the samples keep 0.1 m off the frames).
+# policies/recipes/race3/cont2.toml" (TAG=q, the shipped race3: the samples keep 0.1 m off the frames).
 # Usage: [TAG=p SEED_BASE=5000 ROUND0=... PLAN_EXTRA= DISTILL_EXTRA=] scripts/race3-prev-dagger.sh FIRST LAST
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -22,7 +24,7 @@ py="${PY:-$HOME/.cache/slung/venv/bin/python}"
 slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"
 out="${OUT:-runs/pa}"
 expert="${EXPERT:-policies/checkpoints/race3n-b_31900.onnx}"
-critic="${CRITIC:-policies/checkpoints/race3an-03_model_400.pt}"
+critic="${CRITIC:-runs/race3an-03/model_400.pt}"
 tag="${TAG:-p}"; base="${SEED_BASE:-5000}"
 if [[ "$tag" == p ]]; then default0="runs/mppi/d0_s100.npz runs/mppi/d0_s200.npz"; else default0=""; fi
 read -r -a round0 <<< "${ROUND0-$default0}"
