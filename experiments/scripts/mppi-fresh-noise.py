@@ -1,6 +1,6 @@
 """How large the state's own correction is when the planner plans afresh, against its sampling noise.
 
-Flies the fresh-plan MPPI (`--warm-start 0`, one update; the settings of docs/race.md, "Fresh
+Flies the fresh-plan MPPI (`--warm-start 0`, one update; the settings of experiments/notes/race-diary.md, "Fresh
 plans around the distilled policy") around `bc4` (policies/checkpoints/race3-bc4.onnx) from the
 first eval start of seed 100 for 6 s. At every 25th step it plans four more times from the same
 state, with plain and with antithetic draws, and prints per kind the mean over those states of

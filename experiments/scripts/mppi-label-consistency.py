@@ -1,7 +1,7 @@
 """How much of the planner's action is the state's, and how much the plan it carries.
 
 Flies the MPPI planner around the PPO race3 (`race3n-b` 31900, shipped before the ES stage)
-from the first eval start of seed 100 (the settings of docs/race.md, "A planner on the simulator, distilled") for 6 s. At every 25th step
+from the first eval start of seed 100 (the settings of experiments/notes/race-diary.md, "A planner on the simulator, distilled") for 6 s. At every 25th step
 it plans four more times from the same state with other random draws, once with the plan it
 carries and once with a fresh (zero) plan, and prints the mean squared differences of the
 clipped actions (normalized units, mean over the 12 entries): across the draws (sampling

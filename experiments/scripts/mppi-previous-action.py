@@ -1,6 +1,6 @@
 """Would the previous action make the carried planner's labels learnable?
 
-Session 15's distilled policies could not fit the carried-plan MPPI's actions (docs/race.md, "A
+Session 15's distilled policies could not fit the carried-plan MPPI's actions (experiments/notes/race-diary.md, "A
 planner on the simulator, distilled"): the label is mostly the plan the planner carries, which
 the observation does not show. That plan changes little from one step to the next, so the
 previous executed action carries most of it. This fits a fresh MLP (2 × 256, ELU, Adam 1e-3,

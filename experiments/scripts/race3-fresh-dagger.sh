@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
-# race3: DAgger with state-determined labels (docs/race.md, "Fresh plans around the distilled policy").
+# race3: DAgger with state-determined labels (experiments/notes/race-diary.md, "Fresh plans around the distilled policy").
 # The expert is MPPI planning afresh at every step (--warm-start 0, one update) around the fast
 # but crash-prone distilled policy bc4 (policies/checkpoints/race3-bc4.onnx), so its label is a
 # function of the state alone. Round 0: the expert flies 16 flights of 14 s. Round k >= 1: the
 # student ${TAG}s_k flies (all steps in 8 flights, half in 8 more) and the expert labels every
 # state. After each round ${TAG}s_{k+1} is fitted (from bc4) to all of the TAG's datasets so far
 # and evaluated (20 episodes, seed 0). Resumable: a round whose datasets exist is not collected
-# again. The runs in docs/race.md: TAG=f (plain; its fs1 was fitted with CRASH_CUT=1);
+# again. The runs in experiments/notes/race-diary.md: TAG=f (plain; its fs1 was fitted with CRASH_CUT=1);
 # TAG=g SEED_BASE=3000 PLAN_EXTRA="--antithetic 1" DISTILL_EXTRA="--danger-only" (antithetic
 # draws, and only the corrections at states where bc4 alone would crash are fitted);
 # TAG=h SEED_BASE=4000 PLAN_EXTRA="--antithetic 1 --danger-average 8" DISTILL_EXTRA="--danger-only".
-# Usage: [TAG=f SEED_BASE=2000 PLAN_EXTRA= DISTILL_EXTRA=] scripts/race3-fresh-dagger.sh FIRST_ROUND LAST_ROUND
+# Usage: [TAG=f SEED_BASE=2000 PLAN_EXTRA= DISTILL_EXTRA=] experiments/scripts/race3-fresh-dagger.sh FIRST_ROUND LAST_ROUND
 set -euo pipefail
 here="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$here"

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # race3: distil an MPPI planner around the PPO race3 (`race3n-b` 31900, shipped before the ES
 # stage) into a policy, in DAgger rounds
-# (docs/race.md, "A planner on the simulator, distilled"). Round k, on two cores at once:
+# (experiments/notes/race-diary.md, "A planner on the simulator, distilled"). Round k, on two cores at once:
 #   A: the planner around that policy labels the flight of student bc_k (every step flown by it),
 #   B: the planner around bc_k itself flies, half of the steps by bc_k;
-# both plan against the 0.1 m training margin (configs/race3_cont2_m10.toml). Then bc_{k+1} is fitted
+# both plan against the 0.1 m training margin (experiments/configs/race3_cont2_m10.toml). Then bc_{k+1} is fitted
 # to every dataset so far and evaluated (20 episodes, seed 0). Resumable: a round whose datasets
-# exist is not collected again. Usage: scripts/race3-mppi-dagger.sh FIRST_ROUND LAST_ROUND
+# exist is not collected again. Usage: experiments/scripts/race3-mppi-dagger.sh FIRST_ROUND LAST_ROUND
 set -euo pipefail
 here="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$here"
@@ -16,7 +16,7 @@ out="${OUT:-runs/mppi}"
 critic="${CRITIC:-policies/checkpoints/race3an-03_model_400.pt}"
 export PYTHONPATH="$here/python/train" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 plan=(--critic "$critic" --samples 256 --horizon 50 --knot 10 --sigma 0.3 --tail 25 --seconds 14
-      --plan-task configs/race3_cont2_m10.toml)
+      --plan-task experiments/configs/race3_cont2_m10.toml)
 first="${1:?first round}"; last="${2:?last round}"
 for ((k = first; k <= last; k++)); do
   student="$out/bc$k.onnx"
