@@ -22,7 +22,7 @@ from slung_train import mppi
 from slung_train.onnx_import import task_file
 
 POLICY = sys.argv[1] if len(sys.argv) > 1 else "policies/checkpoints/race3-bc4.onnx"
-CRITIC = "policies/checkpoints/race3an-03_model_400.pt"
+CRITIC = "runs/race3an-03/model_400.pt"
 
 
 def main() -> None:

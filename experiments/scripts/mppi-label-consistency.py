@@ -19,7 +19,7 @@ from slung_train import mppi
 from slung_train.onnx_import import task_file
 
 POLICY = "policies/checkpoints/race3n-b_31900.onnx"
-CRITIC = "policies/checkpoints/race3an-03_model_400.pt"
+CRITIC = "runs/race3an-03/model_400.pt"
 
 
 def main() -> np.ndarray:

@@ -9,7 +9,7 @@ observation plus the previous executed action, holding out whole flights (an eig
 2; `SPLIT` seeds which), and prints the squared errors per entry, with `a_t = a_(t-1)` as a
 baseline. Only datasets whose every step flew the planned action are valid here (no
 `--policy-share`), e.g. `runs/mppi/d0_s100.npz` and `d0_s200.npz`, written by the commands in
-`docs/results/mppi/plan_d0_*.log`.
+`experiments/results/mppi/plan_d0_*.log`.
 
     [SPLIT=0] python experiments/scripts/mppi-previous-action.py DATASET.npz...
 """

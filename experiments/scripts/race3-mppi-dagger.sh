@@ -13,7 +13,7 @@ cd "$here"
 py="${PY:-$HOME/.cache/slung/venv/bin/python}"
 slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"
 out="${OUT:-runs/mppi}"
-critic="${CRITIC:-policies/checkpoints/race3an-03_model_400.pt}"
+critic="${CRITIC:-runs/race3an-03/model_400.pt}"
 export PYTHONPATH="$here/python/train" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 plan=(--critic "$critic" --samples 256 --horizon 50 --knot 10 --sigma 0.3 --tail 25 --seconds 14
       --plan-task experiments/configs/race3_cont2_m10.toml)
