@@ -1,0 +1,173 @@
+//! Hover evaluation: final position error and speed over the last second, crashes.
+
+use anyhow::Result;
+use serde::Serialize;
+use slung_policy_runtime::Policy;
+use slung_tasks::{ResetMode, Task};
+
+use super::{drive, eval_env, fmt_opt, stats, EndInfo, EvalArgs, Mean};
+
+#[derive(Debug, Serialize)]
+struct MeanMax {
+    mean: Option<f64>,
+    max: Option<f64>,
+}
+
+#[derive(Debug, Serialize, Clone)]
+struct EpisodeOut {
+    episode: usize,
+    crashed: bool,
+    termination: Option<String>,
+    crash_position: Option<[f64; 3]>,
+    impact_speed_mps: Option<f64>,
+    duration_s: f64,
+    final_position_error_m: Option<f64>,
+    /// Mean payload offset from the goal over the last second [m, world].
+    final_offset_m: Option<[f64; 3]>,
+    final_speed_mps: Option<f64>,
+    /// Mean quad body-rate norm over the last second, averaged over quads [rad/s].
+    final_body_rate_radps: Option<f64>,
+    episode_return: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct EvalOut {
+    task: String,
+    episodes: usize,
+    crashes: usize,
+    final_position_error_m: MeanMax,
+    final_speed_mps: MeanMax,
+    episode_return: Mean,
+    policy: String,
+    seed: u64,
+    episode_seconds: f64,
+    per_episode: Vec<EpisodeOut>,
+}
+
+fn mean_max(v: &[f64]) -> MeanMax {
+    let s = stats(v);
+    MeanMax {
+        mean: s.map(|s| s.1),
+        max: s.map(|s| s.2),
+    }
+}
+
+/// Hover evaluation of `task` (a hover task) with `policy`.
+pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
+    let goal = task.hover_goal().expect("a task is either hover or race");
+    let name = task.name().to_string();
+    let n_quads = task.model().n();
+    let dt = task.control_dt();
+    let max_steps = task.max_episode_steps_for(ResetMode::Eval) as usize;
+    let window = ((1.0 / dt).round() as usize).clamp(1, max_steps);
+    let n = args.episodes;
+    let mut env = eval_env(task, args)?;
+    let model = env.task().model().clone();
+    let mut dist_sum = vec![0.0; n];
+    let mut offset_sum = vec![glam::DVec3::ZERO; n];
+    let mut rate_sum = vec![0.0; n];
+    let mut speed_sum = vec![0.0; n];
+    let mut window_steps = vec![0usize; n];
+    let mut episodes: Vec<Option<EpisodeOut>> = vec![None; n];
+    drive(&mut env, policy, max_steps, |step, e, env| {
+        let fin = env.finished(e).copied();
+        let terminated = fin.is_some_and(|f| f.termination.is_some());
+        if !terminated && step + window >= max_steps {
+            let s = slung_dynamics::StateRef::new(env.state(e), model.layout());
+            dist_sum[e] += (s.payload_position() - goal).length();
+            offset_sum[e] += s.payload_position() - goal;
+            rate_sum[e] += (0..n_quads)
+                .map(|i| s.quad_angular_velocity(i).length())
+                .sum::<f64>()
+                / n_quads as f64;
+            speed_sum[e] += s.payload_velocity().length();
+            window_steps[e] += 1;
+        }
+        if let Some(f) = fin {
+            let EndInfo {
+                crashed,
+                what,
+                pos,
+                speed,
+            } = EndInfo::of(f.termination);
+            let full = window_steps[e] == window;
+            episodes[e] = Some(EpisodeOut {
+                episode: e,
+                crashed,
+                termination: what,
+                crash_position: pos,
+                impact_speed_mps: speed,
+                duration_s: f64::from(f.steps) * dt,
+                final_position_error_m: full.then(|| dist_sum[e] / window as f64),
+                final_offset_m: full.then(|| (offset_sum[e] / window as f64).to_array()),
+                final_body_rate_radps: full.then(|| rate_sum[e] / window as f64),
+                final_speed_mps: full.then(|| speed_sum[e] / window as f64),
+                episode_return: f.ret,
+            });
+        }
+    })?;
+    let per_episode: Vec<EpisodeOut> = episodes
+        .into_iter()
+        .map(|e| e.expect("every eval episode ends at the time limit"))
+        .collect();
+    let crashes = per_episode.iter().filter(|e| e.crashed).count();
+    let errs: Vec<f64> = per_episode
+        .iter()
+        .filter_map(|e| e.final_position_error_m)
+        .collect();
+    let speeds: Vec<f64> = per_episode
+        .iter()
+        .filter_map(|e| e.final_speed_mps)
+        .collect();
+    let out = EvalOut {
+        task: name.clone(),
+        episodes: n,
+        crashes,
+        final_position_error_m: mean_max(&errs),
+        final_speed_mps: mean_max(&speeds),
+        episode_return: Mean {
+            mean: per_episode.iter().map(|e| e.episode_return).sum::<f64>() / n as f64,
+        },
+        policy: args.policy.display().to_string(),
+        seed: args.seed,
+        episode_seconds: max_steps as f64 * dt,
+        per_episode,
+    };
+    println!(
+        "policy {}  task {} (n = {})  {} episodes of {:.1} s  seed {}",
+        out.policy, out.task, n_quads, n, out.episode_seconds, out.seed
+    );
+    println!(
+        "{:>7} {:>10} {:>10} {:>16} {:>18} {:>10}",
+        "episode", "end", "length s", "final error m", "final speed m/s", "return"
+    );
+    for e in &out.per_episode {
+        println!(
+            "{:>7} {:>10} {:>10.2} {:>16} {:>18} {:>10.1}",
+            e.episode,
+            e.termination.as_deref().unwrap_or("time"),
+            e.duration_s,
+            fmt_opt(e.final_position_error_m, 3),
+            fmt_opt(e.final_speed_mps, 3),
+            e.episode_return
+        );
+    }
+    println!(
+        "summary: crashes {}/{}  final position error mean {} max {} m  final speed mean {} max {} m/s  return mean {:.1}",
+        out.crashes,
+        out.episodes,
+        fmt_opt(out.final_position_error_m.mean, 3),
+        fmt_opt(out.final_position_error_m.max, 3),
+        fmt_opt(out.final_speed_mps.mean, 3),
+        fmt_opt(out.final_speed_mps.max, 3),
+        out.episode_return.mean
+    );
+    println!(
+        "(final values are averaged over the last {:.1} s of each episode that did not end early)",
+        window as f64 * dt
+    );
+    if let Some(p) = &args.json {
+        crate::write_atomic(p, serde_json::to_string_pretty(&out)?.as_bytes())?;
+    }
+    Ok(())
+}

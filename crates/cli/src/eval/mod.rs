@@ -1,0 +1,163 @@
+//! `slung eval --policy FILE [--episodes N] [--seed S] [--json OUT]`: runs N episodes of an
+//! exported policy in Rust (tract) on the eval start distribution and summarizes them.
+//!
+//! `mod.rs` loads the policy and its task and drives the envs; [`hover`] and [`race`] turn the
+//! episodes into each kind's table and JSON summary (the JSON shapes are a contract).
+
+mod hover;
+mod race;
+
+use std::path::PathBuf;
+
+use anyhow::{anyhow, Context, Result};
+use serde::Serialize;
+use slung_policy_runtime::Policy;
+use slung_tasks::{ResetMode, Task, Termination};
+use slung_vecenv::{VecEnv, VecEnvConfig};
+
+/// Arguments of `slung eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// ONNX policy exported by `slung train` (its metadata names the task).
+    #[arg(long)]
+    policy: PathBuf,
+    /// Number of episodes (run side by side).
+    #[arg(long, default_value_t = 20)]
+    episodes: usize,
+    /// Seed of the eval start states.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Write the summary as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Task override (built-in name or TOML) for a policy without `slung.task` metadata.
+    #[arg(long)]
+    task: Option<String>,
+    /// Worker threads (0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+/// A mean over episodes.
+#[derive(Debug, Serialize)]
+struct Mean {
+    mean: f64,
+}
+
+/// How an episode ended, for reports.
+struct EndInfo {
+    crashed: bool,
+    what: Option<String>,
+    pos: Option<[f64; 3]>,
+    speed: Option<f64>,
+}
+
+impl EndInfo {
+    fn of(t: Option<Termination>) -> Self {
+        let (crashed, what, pos, speed) = match t {
+            Some(Termination::Crash(c)) => (
+                true,
+                Some(c.kind.name().to_string()),
+                Some(c.position.to_array()),
+                Some(c.impact_speed),
+            ),
+            Some(Termination::Diverged) => (false, Some("diverged".into()), None, None),
+            Some(Termination::InvalidAction) => (false, Some("invalid_action".into()), None, None),
+            None => (false, None, None, None),
+        };
+        Self {
+            crashed,
+            what,
+            pos,
+            speed,
+        }
+    }
+}
+
+/// Steps every eval env with the policy up to the time limit; after each step calls
+/// `visit(step, env id, env)` for each env that was still running before that step.
+fn drive(
+    env: &mut VecEnv,
+    policy: &Policy,
+    max_steps: usize,
+    mut visit: impl FnMut(usize, usize, &VecEnv),
+) -> Result<()> {
+    let n = env.num_envs();
+    let mut actions = vec![0.0f32; n * env.act_dim()];
+    let mut was_active = vec![true; n];
+    for step in 0..max_steps {
+        policy.run(env.observations(), &mut actions)?;
+        for (e, a) in was_active.iter_mut().enumerate() {
+            *a = env.is_active(e);
+        }
+        env.step(&actions)?;
+        for e in (0..n).filter(|&e| was_active[e]) {
+            visit(step, e, env);
+        }
+    }
+    Ok(())
+}
+
+/// Eval envs: one per episode, eval start distribution, frozen when finished.
+fn eval_env(task: Task, args: &EvalArgs) -> Result<VecEnv> {
+    Ok(VecEnv::new(
+        task,
+        VecEnvConfig {
+            num_envs: args.episodes,
+            seed: args.seed,
+            threads: args.threads,
+            mode: ResetMode::Eval,
+            auto_reset: false,
+        },
+    )?)
+}
+
+/// (min, mean, max) of a non-empty slice.
+fn stats(v: &[f64]) -> Option<(f64, f64, f64)> {
+    if v.is_empty() {
+        return None;
+    }
+    let min = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Some((min, v.iter().sum::<f64>() / v.len() as f64, max))
+}
+
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// Runs `slung eval`.
+pub fn run(args: EvalArgs) -> Result<()> {
+    if args.episodes == 0 {
+        anyhow::bail!("--episodes must be ≥ 1");
+    }
+    let policy = Policy::load(&args.policy)
+        .with_context(|| format!("loading policy {}", args.policy.display()))?;
+    let task = match &args.task {
+        Some(t) => Task::resolve(t)?,
+        None => {
+            let text = policy.metadata().get("slung.task").ok_or_else(|| {
+                anyhow!(
+                    "{} has no `slung.task` metadata; pass --task NAME_OR_TOML",
+                    args.policy.display()
+                )
+            })?;
+            Task::from_toml_str(text, &format!("{} metadata", args.policy.display()))?
+        }
+    };
+    policy
+        .expect_sizes(task.obs_dim(), task.act_dim())
+        .with_context(|| {
+            format!(
+                "policy {} does not fit task {}",
+                args.policy.display(),
+                task.name()
+            )
+        })?;
+    if task.track().is_some() {
+        race::run(&args, &policy, task)
+    } else {
+        hover::run(&args, &policy, task)
+    }
+}

@@ -1,0 +1,183 @@
+//! Race evaluation: laps, lap times, gates and crashes, from the track's start pose.
+
+use anyhow::Result;
+use serde::Serialize;
+use slung_policy_runtime::Policy;
+use slung_tasks::{ResetMode, Task};
+
+use super::{drive, eval_env, fmt_opt, stats, EndInfo, EvalArgs, Mean};
+
+#[derive(Debug, Serialize)]
+struct BestMean {
+    best: Option<f64>,
+    mean: Option<f64>,
+}
+
+fn best_mean(v: &[f64]) -> BestMean {
+    let s = stats(v);
+    BestMean {
+        best: s.map(|s| s.0),
+        mean: s.map(|s| s.1),
+    }
+}
+
+#[derive(Debug, Serialize, Clone)]
+struct RaceEpisodeOut {
+    episode: usize,
+    laps: u32,
+    first_lap_s: Option<f64>,
+    lap_times_s: Vec<f64>,
+    gates_passed: u32,
+    crashed: bool,
+    termination: Option<String>,
+    crash_position: Option<[f64; 3]>,
+    impact_speed_mps: Option<f64>,
+    duration_s: f64,
+    max_speed_mps: f64,
+    quad_proximity_events: u32,
+    quad_gate_contacts: u32,
+    episode_return: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct RaceEvalOut {
+    task: String,
+    track: String,
+    episodes: usize,
+    crashes: usize,
+    laps: u32,
+    lap_time_s: BestMean,
+    first_lap_s: BestMean,
+    gates_passed: u32,
+    episodes_with_3_laps_no_crash: usize,
+    max_speed_mps: f64,
+    episode_return: Mean,
+    policy: String,
+    seed: u64,
+    episode_seconds: f64,
+    per_episode: Vec<RaceEpisodeOut>,
+}
+
+/// Race evaluation of `task` (a race task) with `policy`.
+pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
+    let name = task.name().to_string();
+    let track_name = task
+        .track()
+        .map(|t| t.spec.name.clone())
+        .unwrap_or_default();
+    let n_quads = task.model().n();
+    let dt = task.control_dt();
+    let max_steps = task.max_episode_steps_for(ResetMode::Eval) as usize;
+    let n = args.episodes;
+    let mut env = eval_env(task, args)?;
+    let mut lap_times: Vec<Vec<f64>> = vec![Vec::new(); n];
+    let mut seen_flying = vec![0u32; n];
+    let mut episodes: Vec<Option<RaceEpisodeOut>> = vec![None; n];
+    drive(&mut env, policy, max_steps, |_, e, env| {
+        let ep = *env.episode(e);
+        if ep.flying_laps > seen_flying[e] {
+            lap_times[e].push(ep.last_flying_lap);
+            seen_flying[e] = ep.flying_laps;
+        }
+        if let Some(f) = env.finished(e).copied() {
+            let EndInfo {
+                crashed,
+                what,
+                pos,
+                speed,
+            } = EndInfo::of(f.termination);
+            episodes[e] = Some(RaceEpisodeOut {
+                episode: e,
+                laps: ep.laps,
+                first_lap_s: ep.first_lap_time.is_finite().then_some(ep.first_lap_time),
+                lap_times_s: lap_times[e].clone(),
+                gates_passed: ep.gates_passed,
+                crashed,
+                termination: what,
+                crash_position: pos,
+                impact_speed_mps: speed,
+                duration_s: f64::from(f.steps) * dt,
+                max_speed_mps: ep.max_speed,
+                quad_proximity_events: ep.proximity_events,
+                quad_gate_contacts: ep.quad_gate_contacts,
+                episode_return: f.ret,
+            });
+        }
+    })?;
+    let per: Vec<RaceEpisodeOut> = episodes
+        .into_iter()
+        .map(|e| e.expect("every eval episode ends at the time limit"))
+        .collect();
+    let flying: Vec<f64> = per
+        .iter()
+        .flat_map(|e| e.lap_times_s.iter().copied())
+        .collect();
+    let first: Vec<f64> = per.iter().filter_map(|e| e.first_lap_s).collect();
+    let out = RaceEvalOut {
+        task: name,
+        track: track_name,
+        episodes: n,
+        crashes: per.iter().filter(|e| e.crashed).count(),
+        laps: per.iter().map(|e| e.laps).sum(),
+        lap_time_s: best_mean(&flying),
+        first_lap_s: best_mean(&first),
+        gates_passed: per.iter().map(|e| e.gates_passed).sum(),
+        episodes_with_3_laps_no_crash: per.iter().filter(|e| e.laps >= 3 && !e.crashed).count(),
+        max_speed_mps: per.iter().map(|e| e.max_speed_mps).fold(0.0, f64::max),
+        episode_return: Mean {
+            mean: per.iter().map(|e| e.episode_return).sum::<f64>() / n as f64,
+        },
+        policy: args.policy.display().to_string(),
+        seed: args.seed,
+        episode_seconds: max_steps as f64 * dt,
+        per_episode: per,
+    };
+    println!(
+        "policy {}  task {} (track {}, n = {})  {} episodes of {:.1} s  seed {}",
+        out.policy, out.task, out.track, n_quads, n, out.episode_seconds, out.seed
+    );
+    println!(
+        "{:>7} {:>5} {:>6} {:>11} {:>22} {:>9} {:>9} {:>6} {:>6}  laps (s)",
+        "episode", "laps", "gates", "first lap s", "end", "max m/s", "length s", "prox", "q-gate"
+    );
+    for e in &out.per_episode {
+        let end = match (&e.termination, e.crash_position, e.impact_speed_mps) {
+            (Some(w), Some(p), Some(v)) => {
+                format!("{w} ({:.1},{:.1},{:.1}) {v:.1}m/s", p[0], p[1], p[2])
+            }
+            (Some(w), _, _) => w.clone(),
+            _ => "time".into(),
+        };
+        let laps: Vec<String> = e.lap_times_s.iter().map(|t| format!("{t:.2}")).collect();
+        println!(
+            "{:>7} {:>5} {:>6} {:>11} {:>22} {:>9.1} {:>9.2} {:>6} {:>6}  {}",
+            e.episode,
+            e.laps,
+            e.gates_passed,
+            fmt_opt(e.first_lap_s, 2),
+            end,
+            e.max_speed_mps,
+            e.duration_s,
+            e.quad_proximity_events,
+            e.quad_gate_contacts,
+            laps.join(" ")
+        );
+    }
+    println!(
+        "summary: crashes {}/{}  laps {}  ≥3 laps without crash {}/{}  first lap from rest best {} mean {} s  flying lap best {} mean {} s  max speed {:.1} m/s",
+        out.crashes,
+        out.episodes,
+        out.laps,
+        out.episodes_with_3_laps_no_crash,
+        out.episodes,
+        fmt_opt(out.first_lap_s.best, 2),
+        fmt_opt(out.first_lap_s.mean, 2),
+        fmt_opt(out.lap_time_s.best, 2),
+        fmt_opt(out.lap_time_s.mean, 2),
+        out.max_speed_mps
+    );
+    if let Some(p) = &args.json {
+        crate::write_atomic(p, serde_json::to_string_pretty(&out)?.as_bytes())?;
+    }
+    Ok(())
+}
