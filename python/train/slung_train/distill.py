@@ -40,7 +40,8 @@ import numpy as np
 import torch
 
 from slung_train.export import INFOS_KEY, DeterministicPolicy, build_actor, export_onnx
-from slung_train.onnx_import import checkpoint_from_onnx, model_cfgs, read_policy
+from slung_train.onnx_import import checkpoint_from_onnx, model_cfgs
+from slung_train.policy import read_policy
 
 
 def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: float = 1.0,

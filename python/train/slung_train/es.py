@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 import slung
-from slung_train.onnx_import import NORMALIZER_EPS, read_policy, task_file
+from slung_train.policy import OnnxPolicy, forward_members, task_file
 
 
 @dataclass(frozen=True)
@@ -92,15 +92,15 @@ class EsConfig:
 
 
 class Population:
-    """The policy's MLP with one set of weights per member, run as batched float32 matmuls."""
+    """The policy's MLP with one set of weights per member, run as batched float32 matmuls
+    (`slung_train.policy.forward_members`: member 0 with the file's weights computes bit for bit
+    what `slung_train.policy.OnnxPolicy` does)."""
 
     def __init__(self, path: str):
-        p = read_policy(path)
-        self.mean = p["mean"].astype(np.float32)
-        self.denom = (p["std"] + np.float32(NORMALIZER_EPS)).astype(np.float32)
-        self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in p["layers"]]
-        self.task_spec = p["task_spec"]
-        self.obs_dim, self.act_dim = p["obs_dim"], p["act_dim"]
+        policy = OnnxPolicy(path)
+        self.mean, self.denom, self.layers = policy.mean, policy.denom, policy.layers
+        self.task_spec = policy.task_spec
+        self.obs_dim, self.act_dim = policy.obs_dim, policy.act_dim
         tensors = [a for w, b in self.layers for a in (w, b)]
         self.shapes = [a.shape for a in tensors]
         self.sizes = [a.size for a in tensors]
@@ -130,14 +130,9 @@ class Population:
         return list(zip(tensors[0::2], tensors[1::2]))
 
     def act(self, layers, obs: np.ndarray) -> np.ndarray:
-        """Actions (P, K, act) of the P members' weights on observations (P, K, obs)."""
-        x = (obs - self.mean) / self.denom
-        last = len(layers) - 1
-        for i, (w, b) in enumerate(layers):
-            x = np.matmul(x, w.transpose(0, 2, 1)) + b[:, None, :]
-            if i < last:
-                x = np.where(x > 0, x, np.expm1(np.minimum(x, 0)))
-        return x
+        """Actions (P, K, act) of the P members' weights on observations (P, K, obs)
+        (`slung_train.policy.forward_members`)."""
+        return forward_members(self.mean, self.denom, layers, obs)
 
 
 def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float) -> dict[str, np.ndarray]:

@@ -12,9 +12,10 @@ policy (deterministic, as `slung eval` does) in the Rust env in eval mode, and p
   their thrusts partly cancel inside the formation) and the mean net thrust over the total
   weight, against the largest possible value (the thrust-to-weight ratio).
 
-Everything is read off the observation (race layout, `slung_tasks::race`): the gate frame from
-its four corners, the quad thrust axes from the rotation matrices. The thrust is the commanded
-collective; the motor mixer may give up some of it to keep the commanded moment.
+The policy runs in NumPy (`slung_train.policy.OnnxPolicy`). Everything is read off the
+observation (race layout, `slung_tasks::race`): the gate frame from its four corners, the quad
+thrust axes from the rotation matrices. The thrust is the commanded collective; the motor mixer
+may give up some of it to keep the commanded moment.
 
     python -m slung_train.flight policies/race3.onnx --episodes 4
 """
@@ -28,20 +29,9 @@ import sys
 import tomllib
 
 import numpy as np
-import onnx
-from onnx.reference import ReferenceEvaluator
 
 import slung
-from slung_train.onnx_import import task_file
-
-
-
-def _policy(path: str):
-    model = onnx.load(path)
-    meta = {p.key: p.value for p in model.metadata_props}
-    sess = ReferenceEvaluator(model)
-    name = model.graph.input[0].name
-    return (lambda obs: sess.run(None, {name: obs.astype(np.float32)})[0]), meta
+from slung_train.policy import OnnxPolicy, task_file
 
 
 def _gate_frame(obs: np.ndarray):
@@ -58,11 +48,9 @@ def _gate_frame(obs: np.ndarray):
 
 def fly(policy_path: str, task: str | None, episodes: int, seed: int, seconds: float | None) -> dict:
     """Rolls out the policy and returns the figures described in the module doc."""
-    act, meta = _policy(policy_path)
+    act = OnnxPolicy(policy_path)
     if task is None:
-        text = meta.get("slung.task")
-        if text is None:
-            raise ValueError(f"{policy_path} has no `slung.task` metadata; pass --task")
+        text = act.task_spec
         cfg = tomllib.loads(text)
         with task_file(text) as path:
             env = slung.VecEnv(path, num_envs=episodes, seed=seed, threads=1, mode="eval", auto_reset=False)

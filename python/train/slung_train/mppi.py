@@ -19,8 +19,8 @@ What it gives:
 
     python -m slung_train.mppi policies/race3.onnx --episodes 2 --seconds 8 --json out.json
 
-The policy runs as a NumPy MLP read from the ONNX file (`onnx_import.read_policy`), which is
-the graph's exact arithmetic in float32.
+The policy runs as a NumPy MLP read from the ONNX file (`slung_train.policy.OnnxPolicy`), the
+graph's arithmetic in float32.
 """
 
 from __future__ import annotations
@@ -37,36 +37,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 import slung
-from slung_train.onnx_import import NORMALIZER_EPS, read_policy, task_file
+from slung_train.policy import NORMALIZER_EPS, Mlp, OnnxPolicy, task_file
 
 
-class NumpyMLP:
-    """`(obs - mean) / denom`, then Linear layers with ELU between them, in float32."""
-
-    def __init__(self, mean: np.ndarray, denom: np.ndarray, layers: list[tuple[np.ndarray, np.ndarray]]):
-        self.mean = np.asarray(mean, np.float32).reshape(-1)
-        self.denom = np.asarray(denom, np.float32).reshape(-1)
-        self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
-        self.obs_dim, self.out_dim = self.layers[0][0].shape[1], self.layers[-1][0].shape[0]
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        x = (np.asarray(obs, np.float32) - self.mean) / self.denom
-        last = len(self.layers) - 1
-        for i, (w, b) in enumerate(self.layers):
-            x = x @ w.T + b
-            if i < last:
-                x = np.where(x > 0, x, np.expm1(np.minimum(x, 0)))
-        return x
-
-
-class NumpyPolicy(NumpyMLP):
-    """The exported deterministic actor of an ONNX policy (`onnx_import.read_policy`)."""
-
-    def __init__(self, path: str):
-        p = read_policy(path)
-        super().__init__(p["mean"], p["std"] + np.float32(NORMALIZER_EPS), p["layers"])
-        self.task_spec = p["task_spec"]
-        self.act_dim = p["act_dim"]
+#: The NumPy MLP (`slung_train.policy.Mlp`) and an exported policy run by it: kept under the
+#: names this module gave them.
+NumpyMLP = Mlp
+NumpyPolicy = OnnxPolicy
 
 
 def load_critic(path: str) -> tuple[NumpyMLP, float]:

@@ -1,0 +1,123 @@
+"""`slung_train.policy`: the one NumPy evaluator of an exported policy, against references that
+do not run it (the Rust runtime, onnx's reference evaluator, a float64 forward from the file's raw
+constants), and the users that run it (`es`, `mppi`, `flight`)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import REPO, rust_actions
+
+onnx = pytest.importorskip("onnx")
+from onnx import numpy_helper  # noqa: E402
+from onnx.reference import ReferenceEvaluator  # noqa: E402
+
+from slung_train import policy  # noqa: E402
+
+#: The shipped policies (hover: 1 and 3 quads; race: 1 and 3 quads).
+SHIPPED = [REPO / "policies" / f"{name}.onnx" for name in ("hover1", "hover3", "race1", "race3")]
+
+
+def _observations(obs_dim: int, rows: int = 32, seed: int = 0) -> np.ndarray:
+    """Observations on the scale the policies see (normalized ones about N(0, 1)) and some far
+    outside it, float32."""
+    rng = np.random.default_rng(seed)
+    obs = rng.normal(0.0, 1.0, size=(rows, obs_dim)).astype(np.float32)
+    obs[-4:] *= 50.0
+    return obs
+
+
+def _float64_forward(path, obs: np.ndarray) -> np.ndarray:
+    """The exported graph in float64, from its raw initializers (Sub, Div, Gemm transB=1, Elu)."""
+    model = onnx.load(str(path))
+    inits = {i.name: numpy_helper.to_array(i).astype(np.float64) for i in model.graph.initializer}
+    x = obs.astype(np.float64)
+    for node in model.graph.node:
+        if node.op_type == "Sub":
+            x = x - inits[node.input[1]]
+        elif node.op_type == "Div":
+            x = x / inits[node.input[1]]
+        elif node.op_type == "Gemm":
+            x = x @ inits[node.input[1]].T + inits[node.input[2]]
+        elif node.op_type == "Elu":
+            x = np.where(x > 0, x, np.exp(x) - 1.0)
+        else:
+            raise AssertionError(f"unexpected node {node.op_type}")
+    return x
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_the_evaluator_computes_the_exported_graph(path):
+    pol = policy.OnnxPolicy(path)
+    obs = _observations(pol.obs_dim)
+    got = pol(obs)
+    assert got.dtype == np.float32 and got.shape == (len(obs), pol.act_dim)
+    # float32 rounding only: against float64 maths and onnx's own evaluator of the graph.
+    np.testing.assert_allclose(got, _float64_forward(path, obs), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(got, ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0], rtol=1e-5, atol=1e-5)
+    # The metadata comes with it.
+    assert pol.task_name == path.stem and "[" in pol.task_spec
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_the_evaluator_matches_the_rust_runtime(path, tmp_path):
+    """What `slung eval` computes (tract, `slung policy-run`), to float32 rounding."""
+    pol = policy.OnnxPolicy(path)
+    obs = _observations(pol.obs_dim, seed=1)
+    np.save(tmp_path / "obs.npy", obs)
+    want = rust_actions(path, tmp_path / "obs.npy")
+    np.testing.assert_allclose(pol(obs), want, rtol=1e-5, atol=1e-5)
+
+
+def test_rows_are_independent_and_the_batch_shape_is_free():
+    pol = policy.OnnxPolicy(SHIPPED[3])
+    obs = _observations(pol.obs_dim, rows=6)
+    full = pol(obs)
+    np.testing.assert_allclose(np.concatenate([pol(obs[i:i + 1]) for i in range(6)]), full, rtol=1e-6, atol=1e-6)
+    np.testing.assert_array_equal(pol(obs.reshape(2, 3, -1)).reshape(6, -1), full)
+
+
+def test_members_with_the_policy_weights_compute_it_bit_for_bit():
+    """`forward_members` (the ES population) with every member holding the file's weights gives
+    exactly what `OnnxPolicy` does, member by member; a member's own weights change only its rows."""
+    pol = policy.OnnxPolicy(SHIPPED[3])
+    obs = _observations(pol.obs_dim, rows=3 * 8, seed=2).reshape(3, 8, -1)
+    layers = [(np.stack([w] * 3), np.stack([b] * 3)) for w, b in pol.layers]
+    layers[-1][1][1, 0] += 1.0  # member 1: the first action's bias, one more
+    acts = policy.forward_members(pol.mean, pol.denom, layers, obs)
+    for p in (0, 2):
+        np.testing.assert_array_equal(acts[p], pol(obs[p]))
+    diff = acts[1] - pol(obs[1])
+    np.testing.assert_allclose(diff[:, 0], 1.0, atol=1e-5)
+    np.testing.assert_array_equal(diff[:, 1:], 0.0)
+
+
+def test_the_former_evaluators_are_this_one():
+    """`es`, `mppi` and `flight` run this evaluator: the same arrays, bit for bit."""
+    pytest.importorskip("slung")
+    from slung_train import es, flight, mppi
+
+    path = REPO / "policies" / "race3.onnx"
+    pol = policy.OnnxPolicy(path)
+    obs = _observations(pol.obs_dim, rows=5, seed=3)
+    assert mppi.NumpyPolicy is policy.OnnxPolicy and mppi.NumpyMLP is policy.Mlp
+    np.testing.assert_array_equal(mppi.NumpyPolicy(str(path))(obs), pol(obs))
+    pop = es.Population(str(path))
+    np.testing.assert_array_equal(pop.act(pop.unflat(pop.theta0[None]), obs[None])[0], pol(obs))
+    assert flight.OnnxPolicy is policy.OnnxPolicy
+
+
+def test_a_graph_of_another_form_is_refused(tmp_path):
+    # The runtime's fixture has no normalizer and a Tanh head: not an exported slung policy.
+    with pytest.raises(ValueError, match="expected the exported form Sub, Div"):
+        policy.read_policy(REPO / "python" / "fixtures" / "mlp48x12.onnx")
+    model = onnx.load(str(SHIPPED[0]))
+    elu = next(n for n in model.graph.node if n.op_type == "Elu")
+    elu.op_type = "Relu"
+    onnx.save(model, str(tmp_path / "relu.onnx"))
+    with pytest.raises(ValueError, match="expected the ELU after a layer"):
+        policy.read_policy(tmp_path / "relu.onnx")
+    del model.metadata_props[:]
+    onnx.save(model, str(tmp_path / "bare.onnx"))
+    with pytest.raises(ValueError, match="not a slung policy"):
+        policy.read_policy(tmp_path / "bare.onnx")
