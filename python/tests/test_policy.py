@@ -40,7 +40,7 @@ def _float64_forward(path, obs: np.ndarray) -> np.ndarray:
         elif node.op_type == "Gemm":
             x = x @ inits[node.input[1]].T + inits[node.input[2]]
         elif node.op_type == "Elu":
-            x = np.where(x > 0, x, np.exp(x) - 1.0)
+            x = np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))
         else:
             raise AssertionError(f"unexpected node {node.op_type}")
     return x
@@ -73,8 +73,9 @@ def test_rows_are_independent_and_the_batch_shape_is_free():
     pol = policy.OnnxPolicy(SHIPPED[3])
     obs = _observations(pol.obs_dim, rows=6)
     full = pol(obs)
-    np.testing.assert_allclose(np.concatenate([pol(obs[i:i + 1]) for i in range(6)]), full, rtol=1e-6, atol=1e-6)
-    np.testing.assert_array_equal(pol(obs.reshape(2, 3, -1)).reshape(6, -1), full)
+    # One row at a time is another BLAS kernel: equal to float32 rounding.
+    np.testing.assert_allclose(np.concatenate([pol(obs[i:i + 1]) for i in range(6)]), full, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(pol(obs.reshape(2, 3, -1)).reshape(6, -1), full, rtol=1e-5, atol=1e-5)
 
 
 def test_members_with_the_policy_weights_compute_it_bit_for_bit():

@@ -1,8 +1,11 @@
 """slung_train: PPO training (rsl-rl) of slung tasks on the Rust vectorized env.
 
 Modules: `slung_train.env` (the rsl-rl `VecEnv` adapter), `slung_train.train` (the training
-script, ``python -m slung_train.train``), `slung_train.export` (ONNX export of a policy or a
-checkpoint, ``python -m slung_train.export``).
+script, ``python -m slung_train.train``: `cli`, `runner`, `finetune`), `slung_train.checkpoint`
+(training checkpoints), `slung_train.export` (ONNX export of a policy or a checkpoint,
+``python -m slung_train.export``), `slung_train.policy` (the NumPy evaluator of an exported
+policy), `slung_train.onnx_import` (an exported policy back into a checkpoint), and the tools
+`scan`, `flight`, `pointmass`, `reference`, `mppi`, `distill`, `es` (python/README.md).
 """
 
 __all__ = ["SlungVecEnv"]

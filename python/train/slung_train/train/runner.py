@@ -145,6 +145,10 @@ class SlungLogger(Logger):
             print(f"{'Anchor KL (last mini-batch):':>40} {self.anchor.kl:.4f}")
 
 
+#: `SlungPPO` as rsl-rl's `resolve_callable` reads a class name.
+SLUNG_PPO = f"{__name__}:SlungPPO"
+
+
 class SlungRunner(OnPolicyRunner):
     """`OnPolicyRunner` with `SlungPPO` and `SlungLogger`, whose checkpoints are written
     atomically and carry slung's infos (`infos["slung"]`)."""
@@ -153,7 +157,23 @@ class SlungRunner(OnPolicyRunner):
     logger: SlungLogger
 
     def __init__(self, env: SlungVecEnv, train_cfg: dict, log_dir: str | None, slung_infos: dict) -> None:
-        super().__init__(env, train_cfg, log_dir=log_dir, device="cpu")
+        # rsl-rl builds the algorithm named by `algorithm.class_name` (`resolve_callable`): slung's
+        # PPO, named in the runner's own copy of the configuration only, so that train_cfg.json and
+        # the checkpoints' infos keep rsl-rl's "PPO" (the algorithm is PPO's, unchanged).
+        cfg = dict(train_cfg, algorithm=dict(train_cfg["algorithm"], class_name=SLUNG_PPO))
+        super().__init__(env, cfg, log_dir=log_dir, device="cpu")
+        # `OnPolicyRunner.__init__` builds its `Logger` itself (no factory to override; the
+        # logger only holds buffers until `learn` opens its writer): the same one, as SlungLogger.
+        self.logger = SlungLogger(
+            log_dir=log_dir,
+            cfg=self.cfg,
+            env_cfg=self.env.cfg,
+            num_envs=self.env.num_envs,
+            is_distributed=self.is_distributed,
+            gpu_world_size=self.gpu_world_size,
+            gpu_global_rank=self.gpu_global_rank,
+            device=self.device,
+        )
         self.slung_infos = slung_infos
         #: The rate a checkpoint's one parameter group is stored at while the optimizer holds two
         #: (the actor's and the critic's: a critic warm-up, `finetune.critic_warmup`, or
