@@ -5,12 +5,16 @@ use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
-use super::{drive, eval_env, fmt_opt, stats, EndInfo, EvalArgs, Mean};
+use super::stats::{min_mean_max, Spread};
+use super::{drive, eval_env, fmt_opt, EndInfo, EvalArgs, Mean};
 
+/// A hover figure over the episodes that have it (those that ran to the time limit).
 #[derive(Debug, Serialize)]
 struct MeanMax {
     mean: Option<f64>,
     max: Option<f64>,
+    #[serde(flatten)]
+    spread: Spread,
 }
 
 #[derive(Debug, Serialize, Clone)]
@@ -45,10 +49,11 @@ struct EvalOut {
 }
 
 fn mean_max(v: &[f64]) -> MeanMax {
-    let s = stats(v);
+    let s = min_mean_max(v);
     MeanMax {
         mean: s.map(|s| s.1),
         max: s.map(|s| s.2),
+        spread: Spread::of(v),
     }
 }
 
@@ -153,11 +158,15 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         );
     }
     println!(
-        "summary: crashes {}/{}  final position error mean {} max {} m  final speed mean {} max {} m/s  return mean {:.1}",
+        "summary: crashes {}/{}  final position error median {} (p10 {}, p90 {}) mean {} max {} m  final speed median {} mean {} max {} m/s  return mean {:.1}",
         out.crashes,
         out.episodes,
+        fmt_opt(out.final_position_error_m.spread.median, 3),
+        fmt_opt(out.final_position_error_m.spread.p10, 3),
+        fmt_opt(out.final_position_error_m.spread.p90, 3),
         fmt_opt(out.final_position_error_m.mean, 3),
         fmt_opt(out.final_position_error_m.max, 3),
+        fmt_opt(out.final_speed_mps.spread.median, 3),
         fmt_opt(out.final_speed_mps.mean, 3),
         fmt_opt(out.final_speed_mps.max, 3),
         out.episode_return.mean

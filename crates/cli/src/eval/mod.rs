@@ -6,6 +6,7 @@
 
 mod hover;
 mod race;
+mod stats;
 
 use std::path::PathBuf;
 
@@ -111,17 +112,6 @@ fn eval_env(task: Task, args: &EvalArgs) -> Result<VecEnv> {
         },
     )?)
 }
-
-/// (min, mean, max) of a non-empty slice.
-fn stats(v: &[f64]) -> Option<(f64, f64, f64)> {
-    if v.is_empty() {
-        return None;
-    }
-    let min = v.iter().copied().fold(f64::INFINITY, f64::min);
-    let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    Some((min, v.iter().sum::<f64>() / v.len() as f64, max))
-}
-
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".to_string(), |x| format!("{x:.digits$}"))

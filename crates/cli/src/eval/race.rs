@@ -5,19 +5,53 @@ use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
-use super::{drive, eval_env, fmt_opt, stats, EndInfo, EvalArgs, Mean};
+use super::stats::{min_mean_max, Spread};
+use super::{drive, eval_env, fmt_opt, EndInfo, EvalArgs, Mean};
 
+/// A lap-time figure [s] over the laps that have it (first laps: the episodes that completed
+/// one; flying laps: every flying lap of every episode).
 #[derive(Debug, Serialize)]
 struct BestMean {
     best: Option<f64>,
     mean: Option<f64>,
+    #[serde(flatten)]
+    spread: Spread,
 }
 
 fn best_mean(v: &[f64]) -> BestMean {
-    let s = stats(v);
+    let s = min_mean_max(v);
     BestMean {
         best: s.map(|s| s.0),
         mean: s.map(|s| s.1),
+        spread: Spread::of(v),
+    }
+}
+
+/// Episodes that ended early, by cause: payload crashes (`ground`, `wall`, `gate`, summing to
+/// `crashes`), and the other early ends (`diverged`, `invalid_action`).
+#[derive(Debug, Serialize, Default)]
+struct ByCause {
+    ground: usize,
+    wall: usize,
+    gate: usize,
+    diverged: usize,
+    invalid_action: usize,
+}
+
+impl ByCause {
+    fn of(per: &[RaceEpisodeOut]) -> Self {
+        let mut c = Self::default();
+        for e in per {
+            match e.termination.as_deref() {
+                Some("ground") => c.ground += 1,
+                Some("wall") => c.wall += 1,
+                Some("gate") => c.gate += 1,
+                Some("diverged") => c.diverged += 1,
+                Some("invalid_action") => c.invalid_action += 1,
+                _ => {}
+            }
+        }
+        c
     }
 }
 
@@ -50,6 +84,10 @@ struct RaceEvalOut {
     first_lap_s: BestMean,
     gates_passed: u32,
     episodes_with_3_laps_no_crash: usize,
+    /// `episodes_with_3_laps_no_crash / episodes`.
+    clean_fraction: f64,
+    /// Early ends by cause.
+    crashes_by_cause: ByCause,
     max_speed_mps: f64,
     episode_return: Mean,
     policy: String,
@@ -113,6 +151,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         .flat_map(|e| e.lap_times_s.iter().copied())
         .collect();
     let first: Vec<f64> = per.iter().filter_map(|e| e.first_lap_s).collect();
+    let clean = per.iter().filter(|e| e.laps >= 3 && !e.crashed).count();
     let out = RaceEvalOut {
         task: name,
         track: track_name,
@@ -122,7 +161,9 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         lap_time_s: best_mean(&flying),
         first_lap_s: best_mean(&first),
         gates_passed: per.iter().map(|e| e.gates_passed).sum(),
-        episodes_with_3_laps_no_crash: per.iter().filter(|e| e.laps >= 3 && !e.crashed).count(),
+        episodes_with_3_laps_no_crash: clean,
+        clean_fraction: clean as f64 / n as f64,
+        crashes_by_cause: ByCause::of(&per),
         max_speed_mps: per.iter().map(|e| e.max_speed_mps).fold(0.0, f64::max),
         episode_return: Mean {
             mean: per.iter().map(|e| e.episode_return).sum::<f64>() / n as f64,
@@ -164,18 +205,32 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         );
     }
     println!(
-        "summary: crashes {}/{}  laps {}  ≥3 laps without crash {}/{}  first lap from rest best {} mean {} s  flying lap best {} mean {} s  max speed {:.1} m/s",
+        "summary: crashes {}/{} (ground {}, wall {}, gate {})  laps {}  clean (≥3 laps, no crash) {}/{} = {:.3}",
         out.crashes,
         out.episodes,
+        out.crashes_by_cause.ground,
+        out.crashes_by_cause.wall,
+        out.crashes_by_cause.gate,
         out.laps,
         out.episodes_with_3_laps_no_crash,
         out.episodes,
-        fmt_opt(out.first_lap_s.best, 2),
-        fmt_opt(out.first_lap_s.mean, 2),
-        fmt_opt(out.lap_time_s.best, 2),
-        fmt_opt(out.lap_time_s.mean, 2),
-        out.max_speed_mps
+        out.clean_fraction,
     );
+    for (what, s) in [
+        ("first lap from rest", &out.first_lap_s),
+        ("flying lap", &out.lap_time_s),
+    ] {
+        println!(
+            "  {what:<19} median {} s  p10 {}  p90 {}  best {}  mean {}  ({} laps)",
+            fmt_opt(s.spread.median, 3),
+            fmt_opt(s.spread.p10, 3),
+            fmt_opt(s.spread.p90, 3),
+            fmt_opt(s.best, 3),
+            fmt_opt(s.mean, 3),
+            s.spread.count
+        );
+    }
+    println!("  max speed {:.1} m/s", out.max_speed_mps);
     if let Some(p) = &args.json {
         crate::write_atomic(p, serde_json::to_string_pretty(&out)?.as_bytes())?;
     }
