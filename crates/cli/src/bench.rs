@@ -147,7 +147,7 @@ fn env(args: EnvArgs) -> Result<()> {
     if args.envs == 0 || args.threads == 0 {
         bail!("--envs and --threads must be ≥ 1");
     }
-    let task = Task::resolve(&args.task)?;
+    let task = slung_tasks::resolve_task(&args.task, &[])?;
     let name = task.name().to_string();
     let dt = task.control_dt();
     let substeps = task.config().sim.substeps;

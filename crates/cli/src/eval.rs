@@ -171,7 +171,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let policy = Policy::load(&args.policy)
         .with_context(|| format!("loading policy {}", args.policy.display()))?;
     let task = match &args.task {
-        Some(t) => Task::resolve(t)?,
+        Some(t) => slung_tasks::resolve_task(t, &[])?,
         None => {
             let text = policy.metadata().get("slung.task").ok_or_else(|| {
                 anyhow!(
@@ -380,9 +380,9 @@ fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let mut episodes: Vec<Option<RaceEpisodeOut>> = vec![None; n];
     drive(&mut env, policy, max_steps, |_, e, env| {
         let ep = *env.episode(e);
-        if ep.flying_laps > seen_flying[e] {
-            lap_times[e].push(ep.last_flying_lap);
-            seen_flying[e] = ep.flying_laps;
+        if ep.race.flying_laps > seen_flying[e] {
+            lap_times[e].push(ep.race.last_flying_lap);
+            seen_flying[e] = ep.race.flying_laps;
         }
         if let Some(f) = env.finished(e).copied() {
             let EndInfo {
@@ -393,18 +393,22 @@ fn race_eval(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             } = EndInfo::of(f.termination);
             episodes[e] = Some(RaceEpisodeOut {
                 episode: e,
-                laps: ep.laps,
-                first_lap_s: ep.first_lap_time.is_finite().then_some(ep.first_lap_time),
+                laps: ep.race.laps,
+                first_lap_s: ep
+                    .race
+                    .first_lap_time
+                    .is_finite()
+                    .then_some(ep.race.first_lap_time),
                 lap_times_s: lap_times[e].clone(),
-                gates_passed: ep.gates_passed,
+                gates_passed: ep.race.gates_passed,
                 crashed,
                 termination: what,
                 crash_position: pos,
                 impact_speed_mps: speed,
                 duration_s: f64::from(f.steps) * dt,
                 max_speed_mps: ep.max_speed,
-                quad_proximity_events: ep.proximity_events,
-                quad_gate_contacts: ep.quad_gate_contacts,
+                quad_proximity_events: ep.race.proximity_events,
+                quad_gate_contacts: ep.race.quad_gate_contacts,
                 episode_return: f.ret,
             });
         }

@@ -17,7 +17,7 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
-use crate::state::{quat, set_quat, set_v3, v3};
+use crate::layout::{quat, set_quat, set_v3, v3};
 use crate::{Input, InputMode, Model};
 
 /// Per-thread work space: applied wrenches of the last evaluation and integrator stages.

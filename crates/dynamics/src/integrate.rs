@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::derivative::derivative;
-use crate::state::{quat, set_quat, set_v3, v3};
+use crate::layout::{quat, set_quat, set_v3, v3};
 use crate::{Input, Model, Scratch};
 
 /// Fixed-step integrator. After each step quaternions are renormalised, link directions are

@@ -8,7 +8,8 @@
 //! The crate separates
 //! - [`SystemSpec`]: the serde description of a system (what users write),
 //! - [`Model`]: the validated, immutable parameters compiled from a spec,
-//! - [`State`]: the small per-env state, a flat `[f64]` with a fixed [`StateLayout`],
+//! - [`State`]: the small per-env state, a flat `[f64]` with a fixed [`StateLayout`], read
+//!   through [`StateRef`] and written through [`StateMut`],
 //! - [`Scratch`]: per-thread work space for derivative evaluation and integration.
 //!
 //! ```
@@ -31,19 +32,22 @@
 mod control;
 mod derivative;
 mod error;
+mod input;
 mod integrate;
+mod layout;
 mod model;
 pub mod presets;
 mod spec;
 mod state;
+mod state_spec;
 
 pub use control::{ActuatorModel, MotorMixer};
 pub use derivative::{derivative, link_tensions, Derived, Scratch};
 pub use error::DynamicsError;
+pub use input::{Input, InputMode};
 pub use integrate::{project, Integrator};
+pub use layout::StateLayout;
 pub use model::{Model, QuadParams};
 pub use spec::{ActuatorSpec, Inertia, PayloadSpec, QuadSpec, SystemSpec};
-pub use state::{
-    Input, InputMode, LinkState, PayloadState, QuadAttitudeState, State, StateLayout, StateRef,
-    StateSpec, UNIT_TOLERANCE,
-};
+pub use state::{State, StateMut, StateRef};
+pub use state_spec::{LinkState, PayloadState, QuadAttitudeState, StateSpec, UNIT_TOLERANCE};

@@ -3,8 +3,8 @@
 use glam::{DMat3, DVec3};
 
 use crate::control::ActuatorModel;
+use crate::layout::StateLayout;
 use crate::spec::{Inertia, SystemSpec};
-use crate::state::StateLayout;
 use crate::DynamicsError;
 
 /// Parameters of one quadrotor and its link, validated.

@@ -1,82 +1,10 @@
-//! Per-env state: a flat `[f64]` with a fixed layout, plus its serde form and inputs.
+//! Per-env state: a flat `[f64]` in [`StateLayout`] order, with read-only ([`StateRef`]) and
+//! mutable ([`StateMut`]) views that name every block, so no other crate indexes raw offsets.
 
 use glam::{DMat3, DQuat, DVec3};
-use serde::{Deserialize, Serialize};
 
-use crate::{DynamicsError, Model};
-
-/// Offsets into the flat state vector of a system with `n` quadrotors.
-///
-/// ```text
-/// payload   [0..13)            x0 [m, world] (3), v0 [m/s, world] (3),
-///                              attitude quaternion R0 [w,x,y,z] (4), Omega0 [rad/s, payload body] (3)
-/// link i    [13+6i .. 19+6i)   q_i unit direction quad→payload [world] (3),
-///                              omega_i [rad/s, world] (3), with q_i · omega_i = 0
-/// quad i    [13+6n+7i .. +7)   attitude quaternion R_i [w,x,y,z] (4), Omega_i [rad/s, quad body] (3)
-/// ```
-/// Total length `13 + 13 n`. The time derivative uses the same layout (quaternion slots hold
-/// quaternion derivatives).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct StateLayout {
-    n: usize,
-}
-
-impl StateLayout {
-    /// Length of the payload block.
-    pub const PAYLOAD: usize = 13;
-    /// Length of one link block.
-    pub const LINK: usize = 6;
-    /// Length of one quad-attitude block.
-    pub const QUAD: usize = 7;
-
-    /// Layout for `n` quadrotors.
-    pub const fn new(n: usize) -> Self {
-        Self { n }
-    }
-    /// Number of quadrotors.
-    pub const fn n(&self) -> usize {
-        self.n
-    }
-    /// Length of the flat state vector, `13 + 13 n`.
-    pub const fn len(&self) -> usize {
-        Self::PAYLOAD + (Self::LINK + Self::QUAD) * self.n
-    }
-    /// Always false (a state has at least the payload block).
-    pub const fn is_empty(&self) -> bool {
-        false
-    }
-    /// Offset of link `i`'s block.
-    pub const fn link(&self, i: usize) -> usize {
-        Self::PAYLOAD + Self::LINK * i
-    }
-    /// Offset of quad `i`'s attitude block.
-    pub const fn quad(&self, i: usize) -> usize {
-        Self::PAYLOAD + Self::LINK * self.n + Self::QUAD * i
-    }
-}
-
-#[inline]
-pub(crate) fn v3(s: &[f64], o: usize) -> DVec3 {
-    DVec3::new(s[o], s[o + 1], s[o + 2])
-}
-#[inline]
-pub(crate) fn set_v3(s: &mut [f64], o: usize, v: DVec3) {
-    s[o] = v.x;
-    s[o + 1] = v.y;
-    s[o + 2] = v.z;
-}
-/// Quaternion stored `[w, x, y, z]` at offset `o`.
-#[inline]
-pub(crate) fn quat(s: &[f64], o: usize) -> DQuat {
-    DQuat::from_xyzw(s[o + 1], s[o + 2], s[o + 3], s[o])
-}
-#[inline]
-pub(crate) fn set_quat(s: &mut [f64], o: usize, q: DQuat) {
-    s[o] = q.w;
-    s[o + 1] = q.x;
-    s[o + 2] = q.y;
-    s[o + 3] = q.z;
-}
+use crate::layout::{quat, set_quat, set_v3, v3};
+use crate::{DynamicsError, Model, StateLayout};
 
 /// Read-only accessors over a flat state slice (no allocation).
 #[derive(Debug, Clone, Copy)]
@@ -90,8 +18,8 @@ pub struct StateRef<'a> {
 /// The state of one env: a flat vector in [`StateLayout`] order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
-    data: Vec<f64>,
-    layout: StateLayout,
+    pub(crate) data: Vec<f64>,
+    pub(crate) layout: StateLayout,
 }
 
 impl State {
@@ -175,6 +103,13 @@ impl State {
     pub fn view(&self) -> StateRef<'_> {
         StateRef {
             s: &self.data,
+            layout: self.layout,
+        }
+    }
+    /// Mutable named accessors.
+    pub fn view_mut(&mut self) -> StateMut<'_> {
+        StateMut {
+            s: &mut self.data,
             layout: self.layout,
         }
     }
@@ -263,243 +198,80 @@ impl<'a> StateRef<'a> {
     }
 }
 
-/// Which meaning the four numbers per quadrotor of an [`Input`] have.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum InputMode {
-    /// `[f_i, Mx, My, Mz]`: thrust [N] along body z and body moment [N m], applied as given.
-    Wrench,
-    /// `[f_cmd, wx, wy, wz]`: collective thrust command [N] and body-rate command [rad/s],
-    /// through the rate controller and the motor limits ([`crate::ActuatorModel`]).
-    Rates,
+/// Mutable accessors over a flat state slice: setters for every block, so code outside this
+/// crate writes states without knowing offsets or the `[w, x, y, z]` quaternion order. Setters
+/// store exactly what they are given (no normalization, no projection): keeping quaternions
+/// unit and `q_i · omega_i = 0` is the caller's job, as [`crate::project`] does after a step.
+///
+/// ```
+/// use glam::{DQuat, DVec3};
+/// use slung_dynamics::{presets, Model, State, StateMut};
+/// let model = Model::new(&presets::hover3()).unwrap();
+/// let mut state = State::hover(&model, [0.0, 0.0, 5.0]);
+/// let yaw = DQuat::from_rotation_z(0.3);
+/// let mut s = StateMut::new(state.as_mut_slice(), model.layout());
+/// s.set_payload_velocity(DVec3::new(1.0, 0.0, 0.0));
+/// s.set_quad_attitude(2, yaw);
+/// s.set_link_direction(1, -DVec3::X);
+/// let v = state.view();
+/// assert_eq!(v.payload_velocity(), DVec3::X);
+/// assert_eq!(v.quad_attitude(2), yaw);
+/// assert_eq!(v.link_direction(1), -DVec3::X);
+/// // The other blocks are untouched.
+/// assert_eq!(v.quad_attitude(0), DQuat::IDENTITY);
+/// assert_eq!(v.payload_position(), DVec3::new(0.0, 0.0, 5.0));
+/// ```
+#[derive(Debug)]
+pub struct StateMut<'a> {
+    /// The flat state.
+    pub s: &'a mut [f64],
+    /// Its layout.
+    pub layout: StateLayout,
 }
 
-/// Inputs of all quadrotors for one step: `4 n` numbers, per quad `[thrust, x, y, z]`,
-/// interpreted by `mode`. Held constant over an integration step.
-#[derive(Debug, Clone, Copy)]
-pub struct Input<'a> {
-    /// Meaning of the numbers.
-    pub mode: InputMode,
-    /// `4 n` values, quad-major.
-    pub values: &'a [f64],
-}
-
-impl<'a> Input<'a> {
-    /// Raw wrench input over `values` (`[f, Mx, My, Mz]` per quad).
-    pub fn wrench(values: &'a [f64]) -> Self {
-        Self {
-            mode: InputMode::Wrench,
-            values,
+impl<'a> StateMut<'a> {
+    /// Wraps a flat slice (length must match the layout; checked in debug builds).
+    pub fn new(s: &'a mut [f64], layout: StateLayout) -> Self {
+        debug_assert_eq!(s.len(), layout.len());
+        Self { s, layout }
+    }
+    /// The read-only view of the same state.
+    pub fn view(&self) -> StateRef<'_> {
+        StateRef {
+            s: self.s,
+            layout: self.layout,
         }
     }
-    /// Body-rate input over `values` (`[f_cmd, wx, wy, wz]` per quad).
-    pub fn rates(values: &'a [f64]) -> Self {
-        Self {
-            mode: InputMode::Rates,
-            values,
-        }
+    /// Sets the payload position x0 [m, world].
+    pub fn set_payload_position(&mut self, p: DVec3) {
+        set_v3(self.s, 0, p);
     }
-    /// Packs per-quad thrusts [N] and 3-vectors (moments or rates) into the flat layout.
-    pub fn pack(thrust: &[f64], vectors: &[[f64; 3]]) -> Vec<f64> {
-        thrust
-            .iter()
-            .zip(vectors)
-            .flat_map(|(&f, v)| [f, v[0], v[1], v[2]])
-            .collect()
+    /// Sets the payload velocity v0 [m/s, world].
+    pub fn set_payload_velocity(&mut self, v: DVec3) {
+        set_v3(self.s, 3, v);
     }
-    /// Checks the length against `n` and that all values are finite.
-    pub fn validate(&self, n: usize) -> Result<(), DynamicsError> {
-        if self.values.len() != 4 * n {
-            return Err(DynamicsError::input(
-                "values",
-                format!(
-                    "expected 4·{n} = {} values, got {}",
-                    4 * n,
-                    self.values.len()
-                ),
-            ));
-        }
-        if let Some(k) = self.values.iter().position(|v| !v.is_finite()) {
-            return Err(DynamicsError::input(
-                format!("values[{k}]"),
-                "must be finite",
-            ));
-        }
-        Ok(())
+    /// Sets the payload attitude R0 (body to world).
+    pub fn set_payload_attitude(&mut self, q: DQuat) {
+        set_quat(self.s, 6, q);
     }
-}
-
-/// Serde form of the payload's state.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PayloadState {
-    /// x0 [m, world].
-    pub position: [f64; 3],
-    /// v0 [m/s, world].
-    pub velocity: [f64; 3],
-    /// R0 as a unit quaternion `[w, x, y, z]`, body to world.
-    pub attitude: [f64; 4],
-    /// Omega0 [rad/s, payload body].
-    pub angular_velocity: [f64; 3],
-}
-
-/// Serde form of a link's state.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LinkState {
-    /// q_i, unit vector from the quad toward the payload [world].
-    pub direction: [f64; 3],
-    /// omega_i [rad/s, world], perpendicular to `direction`.
-    pub angular_velocity: [f64; 3],
-}
-
-/// Serde form of a quad's attitude state.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct QuadAttitudeState {
-    /// R_i as a unit quaternion `[w, x, y, z]`, body to world.
-    pub attitude: [f64; 4],
-    /// Omega_i [rad/s, quad body].
-    pub angular_velocity: [f64; 3],
-}
-
-/// Serde form of a whole state (the `state` object of a `slung sim` scenario).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StateSpec {
-    /// Payload.
-    pub payload: PayloadState,
-    /// One per quadrotor, in order.
-    pub links: Vec<LinkState>,
-    /// One per quadrotor, in order.
-    pub quads: Vec<QuadAttitudeState>,
-}
-
-/// Tolerance on unit norms (quaternions, link directions) and on `q·omega` when reading states.
-pub const UNIT_TOLERANCE: f64 = 1e-6;
-
-fn finite(field: &str, v: &[f64]) -> Result<(), DynamicsError> {
-    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-        return Err(DynamicsError::state(
-            format!("{field}[{k}]"),
-            "must be finite",
-        ));
+    /// Sets the payload angular velocity Omega0 [rad/s, payload body].
+    pub fn set_payload_angular_velocity(&mut self, w: DVec3) {
+        set_v3(self.s, 10, w);
     }
-    Ok(())
-}
-
-fn unit_quat(field: &str, q: [f64; 4]) -> Result<DQuat, DynamicsError> {
-    finite(field, &q)?;
-    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if (norm - 1.0).abs() > UNIT_TOLERANCE {
-        return Err(DynamicsError::state(
-            field,
-            format!("quaternion norm {norm} differs from 1 by more than {UNIT_TOLERANCE}"),
-        ));
+    /// Sets link i's direction q_i (unit, from quad i toward the payload) [world].
+    pub fn set_link_direction(&mut self, i: usize, q: DVec3) {
+        set_v3(self.s, self.layout.link(i), q);
     }
-    Ok(DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize())
-}
-
-impl StateSpec {
-    /// Validates against `model` and converts to a flat [`State`]. Quaternions and link
-    /// directions within [`UNIT_TOLERANCE`] of unit norm are normalised, link angular velocities
-    /// with `|q·omega|` within the tolerance are projected; anything further off is refused
-    /// with an error naming the field.
-    pub fn to_state(&self, model: &Model) -> Result<State, DynamicsError> {
-        let n = model.n();
-        if self.links.len() != n {
-            return Err(DynamicsError::state(
-                "links",
-                format!(
-                    "expected {n} links (one per quad), got {}",
-                    self.links.len()
-                ),
-            ));
-        }
-        if self.quads.len() != n {
-            return Err(DynamicsError::state(
-                "quads",
-                format!("expected {n} quads, got {}", self.quads.len()),
-            ));
-        }
-        let layout = model.layout();
-        let mut s = vec![0.0; layout.len()];
-        let p = &self.payload;
-        finite("payload.position", &p.position)?;
-        finite("payload.velocity", &p.velocity)?;
-        finite("payload.angular_velocity", &p.angular_velocity)?;
-        set_v3(&mut s, 0, DVec3::from_array(p.position));
-        set_v3(&mut s, 3, DVec3::from_array(p.velocity));
-        set_quat(&mut s, 6, unit_quat("payload.attitude", p.attitude)?);
-        set_v3(&mut s, 10, DVec3::from_array(p.angular_velocity));
-        for (i, l) in self.links.iter().enumerate() {
-            let f = format!("links[{i}].direction");
-            finite(&f, &l.direction)?;
-            finite(&format!("links[{i}].angular_velocity"), &l.angular_velocity)?;
-            let q = DVec3::from_array(l.direction);
-            if (q.length() - 1.0).abs() > UNIT_TOLERANCE {
-                return Err(DynamicsError::state(
-                    f,
-                    format!(
-                        "norm {} differs from 1 by more than {UNIT_TOLERANCE}",
-                        q.length()
-                    ),
-                ));
-            }
-            let q = q.normalize();
-            let w = DVec3::from_array(l.angular_velocity);
-            let along = q.dot(w);
-            if along.abs() > UNIT_TOLERANCE * w.length().max(1.0) {
-                return Err(DynamicsError::state(
-                    format!("links[{i}].angular_velocity"),
-                    format!("must be perpendicular to the direction, but q·omega = {along}"),
-                ));
-            }
-            set_v3(&mut s, layout.link(i), q);
-            set_v3(&mut s, layout.link(i) + 3, w - along * q);
-        }
-        for (i, qd) in self.quads.iter().enumerate() {
-            finite(
-                &format!("quads[{i}].angular_velocity"),
-                &qd.angular_velocity,
-            )?;
-            set_quat(
-                &mut s,
-                layout.quad(i),
-                unit_quat(&format!("quads[{i}].attitude"), qd.attitude)?,
-            );
-            set_v3(
-                &mut s,
-                layout.quad(i) + 4,
-                DVec3::from_array(qd.angular_velocity),
-            );
-        }
-        Ok(State { data: s, layout })
+    /// Sets link i's angular velocity omega_i [rad/s, world] (perpendicular to q_i).
+    pub fn set_link_angular_velocity(&mut self, i: usize, w: DVec3) {
+        set_v3(self.s, self.layout.link(i) + 3, w);
     }
-
-    /// The serde form of a flat state.
-    pub fn from_state(state: &State) -> Self {
-        let v = state.view();
-        let arr4 = |q: DQuat| [q.w, q.x, q.y, q.z];
-        Self {
-            payload: PayloadState {
-                position: v.payload_position().to_array(),
-                velocity: v.payload_velocity().to_array(),
-                attitude: arr4(v.payload_attitude()),
-                angular_velocity: v.payload_angular_velocity().to_array(),
-            },
-            links: (0..state.layout.n())
-                .map(|i| LinkState {
-                    direction: v.link_direction(i).to_array(),
-                    angular_velocity: v.link_angular_velocity(i).to_array(),
-                })
-                .collect(),
-            quads: (0..state.layout.n())
-                .map(|i| QuadAttitudeState {
-                    attitude: arr4(v.quad_attitude(i)),
-                    angular_velocity: v.quad_angular_velocity(i).to_array(),
-                })
-                .collect(),
-        }
+    /// Sets quad i's attitude R_i (body to world).
+    pub fn set_quad_attitude(&mut self, i: usize, q: DQuat) {
+        set_quat(self.s, self.layout.quad(i), q);
+    }
+    /// Sets quad i's body rates Omega_i [rad/s, quad body].
+    pub fn set_quad_angular_velocity(&mut self, i: usize, w: DVec3) {
+        set_v3(self.s, self.layout.quad(i) + 4, w);
     }
 }

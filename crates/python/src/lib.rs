@@ -25,7 +25,6 @@
 
 use std::any::Any;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::Path;
 
 use numpy::ndarray::{ArrayView1, ArrayView2};
 use numpy::{
@@ -38,7 +37,7 @@ use pyo3::exceptions::{
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use slung_tasks::{builtin_toml, ResetMode, Task};
+use slung_tasks::{ResetMode, Task};
 use slung_vecenv::{EnvSnapshot, VecEnv as RustVecEnv, VecEnvConfig};
 
 /// Message of a caught panic payload.
@@ -59,20 +58,14 @@ fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
 
 /// Loads a task: a builtin name (`hover1`, ...) or the path of a `.toml` task file.
 fn load_task(spec: &str) -> PyResult<Task> {
-    let path = Path::new(spec);
-    let looks_like_file = spec.ends_with(".toml") || spec.contains(std::path::MAIN_SEPARATOR);
-    if builtin_toml(spec).is_some() {
-        Task::builtin(spec).map_err(|e| PyValueError::new_err(e.to_string()))
-    } else if path.is_file() {
-        Task::from_toml_file(path)
-            .map_err(|e| PyValueError::new_err(format!("task file `{spec}`: {e}")))
-    } else if looks_like_file {
-        Err(PyFileNotFoundError::new_err(format!(
-            "task file `{spec}` not found"
-        )))
-    } else {
-        Task::builtin(spec).map_err(|e| PyValueError::new_err(e.to_string()))
-    }
+    slung_tasks::resolve_task(spec, &[]).map_err(|e| match &e {
+        slung_tasks::TaskError::Io { source, .. }
+            if source.kind() == std::io::ErrorKind::NotFound =>
+        {
+            PyFileNotFoundError::new_err(format!("task file `{spec}` not found"))
+        }
+        _ => PyValueError::new_err(e.to_string()),
+    })
 }
 
 /// Python-facing name of a Python object's type.
@@ -242,7 +235,7 @@ struct GateInfo {
 }
 
 impl TrackInfo {
-    fn new(track: &slung_tasks::track::Track) -> Self {
+    fn new(track: &slung_tasks::race::Track) -> Self {
         let spec = &track.spec;
         let gates = track
             .gates
@@ -771,22 +764,22 @@ impl PySnapshot {
     /// Race: 0-based index of the next gate to pass.
     #[getter]
     fn next_gate(&self) -> u32 {
-        self.0.episode.next_gate
+        self.0.episode.race.next_gate
     }
     /// Race: gates passed in the episode.
     #[getter]
     fn gates_passed(&self) -> u32 {
-        self.0.episode.gates_passed
+        self.0.episode.race.gates_passed
     }
     /// Race: laps completed.
     #[getter]
     fn laps(&self) -> u32 {
-        self.0.episode.laps
+        self.0.episode.race.laps
     }
     /// Race: time at which the first lap from the start pose was completed [s]; NaN before.
     #[getter]
     fn first_lap_time(&self) -> f64 {
-        self.0.episode.first_lap_time
+        self.0.episode.race.first_lap_time
     }
     /// Sum of rewards in the episode so far.
     #[getter]
@@ -824,8 +817,8 @@ impl PySnapshot {
             self.0.task,
             self.0.episode.steps,
             self.0.episode.time,
-            self.0.episode.next_gate,
-            self.0.episode.laps
+            self.0.episode.race.next_gate,
+            self.0.episode.race.laps
         )
     }
 }

@@ -5,6 +5,16 @@
 //! state (see `slung_dynamics::StateLayout`) and a small [`EpisodeState`]. Tasks are built from
 //! the shared terms in [`terms`].
 //!
+//! Where things are:
+//! - [`registry`]: the built-in tasks and tracks and the one resolver ([`resolve_task`],
+//!   [`resolve_track`]); [`overlay`]: `extends` and `key.path=value` overrides;
+//! - [`config`]: the tables every task has (`[sim]`, the crash terms of `[reward]`,
+//!   `[observation]`) and [`TaskConfig`]; [`arena`]: the arena box;
+//! - [`hover`] and [`race`]: each kind's own config, observation, reward and start states
+//!   (race also: tracks, gate passage and lap timing, reference lines);
+//! - [`episode`]: the per-env episode state and what a step returns; [`task`]: the dispatch;
+//!   [`terms`]: the shared observation blocks, reward kernels and crash checks; [`Rng`].
+//!
 //! ```
 //! use slung_tasks::{EpisodeState, ResetMode, Rng, Task};
 //! let task = Task::builtin("hover1").unwrap();
@@ -21,19 +31,26 @@
 //! ```
 #![forbid(unsafe_code)]
 
+pub mod arena;
 pub mod config;
+pub mod episode;
 mod error;
 pub mod hover;
+pub mod overlay;
 pub mod race;
+pub mod registry;
 mod rng;
-mod task;
+pub mod task;
 pub mod terms;
-pub mod track;
 
 pub use config::TaskConfig;
-pub use error::TaskError;
-pub use rng::Rng;
-pub use task::{
-    builtin_toml, EpisodeState, ResetContext, ResetMode, StepOutcome, Task, TaskScratch,
-    Termination, BUILTIN_NAMES, PREVIOUS_ACTION_MAX,
+pub use episode::{
+    DemoStarts, EpisodeState, ResetContext, ResetMode, SavedStates, StepOutcome, TermSums,
+    Termination, PREVIOUS_ACTION_MAX,
 };
+pub use error::TaskError;
+pub use overlay::Override;
+pub use race::RaceEpisode;
+pub use registry::{builtin_toml, resolve_task, resolve_task_config, resolve_track, BUILTIN_NAMES};
+pub use rng::Rng;
+pub use task::{Task, TaskScratch};

@@ -1,163 +1,21 @@
-//! A task: system + timing + observation + reward + terminations + start distribution.
-//! Pure functions of (state, action); batching, auto-reset and the cross-env training
-//! strategies live in `slung-vecenv`.
+//! A task: system + timing + observation + reward + terminations + start distribution,
+//! dispatching to its kind ([`crate::hover`], [`crate::race`]). Pure functions of (state,
+//! action); batching, auto-reset and the cross-env training strategies live in `slung-vecenv`.
 
 use std::path::Path;
 
 use glam::DVec3;
 use slung_dynamics::{Input, Model, Scratch, StateRef};
 
-use crate::config::{
-    ProgressAtPassage, ProgressTarget, RaceConfig, TaskConfig, TaskKindConfig, TrackChoice,
+use crate::config::{TaskConfig, TaskKindConfig, TrackChoice};
+use crate::episode::{
+    EpisodeState, ResetContext, ResetMode, StepOutcome, Termination, PREVIOUS_ACTION_MAX,
 };
-use crate::race::{self, Disturbance, GateEvent};
-use crate::terms::{self, Crash, CrashKind};
-use crate::track::Track;
-use crate::{hover, Rng, TaskError};
-
-/// Built-in task names.
-pub const BUILTIN_NAMES: [&str; 8] = [
-    "hover1",
-    "hover3",
-    "race1",
-    "race3",
-    "race1_circle",
-    "race3_circle",
-    "race1_figure8",
-    "race3_figure8",
-];
-
-/// TOML text of a built-in task.
-pub fn builtin_toml(name: &str) -> Option<&'static str> {
-    match name {
-        "hover1" => Some(include_str!("../configs/hover1.toml")),
-        "hover3" => Some(include_str!("../configs/hover3.toml")),
-        "race1" => Some(include_str!("../configs/race1.toml")),
-        "race3" => Some(include_str!("../configs/race3.toml")),
-        "race1_circle" => Some(include_str!("../configs/race1_circle.toml")),
-        "race3_circle" => Some(include_str!("../configs/race3_circle.toml")),
-        "race1_figure8" => Some(include_str!("../configs/race1_figure8.toml")),
-        "race3_figure8" => Some(include_str!("../configs/race3_figure8.toml")),
-        _ => None,
-    }
-}
-
-/// Which start distribution `reset` draws from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ResetMode {
-    /// The training distribution (`[reset.train]`; race: curriculum and distributed init).
-    Train,
-    /// The evaluation distribution (`[reset.eval]`; race: the start pose).
-    Eval,
-}
-
-/// Why an episode ended early.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Termination {
-    /// The payload hit the ground, a wall or a gate.
-    Crash(Crash),
-    /// The state became non-finite or ran away.
-    Diverged,
-    /// The action contained NaN or infinity.
-    InvalidAction,
-}
-
-/// Capacity of [`EpisodeState::previous_action`]: actions of up to 8 quads.
-pub const PREVIOUS_ACTION_MAX: usize = 32;
-
-/// Per-env episode bookkeeping (small, `Copy`). Times are in seconds since the episode start;
-/// NaN where not yet reached.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EpisodeState {
-    /// Control steps taken in this episode.
-    pub steps: u32,
-    /// Time limit of this episode in control steps (set at reset from the mode).
-    pub max_steps: u32,
-    /// Sum of rewards so far.
-    pub ret: f64,
-    /// Sum of each unweighted shaped reward term so far (first `term_names().len()` used).
-    pub term_sums: [f64; 8],
-    /// Race: index of the next gate to pass (the current segment).
-    pub next_gate: u32,
-    /// Race: gates passed in this episode.
-    pub gates_passed: u32,
-    /// Race: laps completed (last gate passed).
-    pub laps: u32,
-    /// Simulated time [s].
-    pub time: f64,
-    /// Race: time of the latest passage of the first gate [s].
-    pub last_gate0_time: f64,
-    /// Race: time at which the first lap from the start pose was completed [s].
-    pub first_lap_time: f64,
-    /// Race: latest flying lap time, first gate to first gate [s].
-    pub last_flying_lap: f64,
-    /// Race: number of flying laps completed.
-    pub flying_laps: u32,
-    /// Race: true when the episode began at the start pose (laps then count from rest).
-    pub from_start: bool,
-    /// Largest payload speed seen [m/s].
-    pub max_speed: f64,
-    /// Race: control steps with two quads closer than `proximity_m`.
-    pub proximity_events: u32,
-    /// Race: quad crossings of a gate frame border.
-    pub quad_gate_contacts: u32,
-    /// True for episodes started by a training reset (training-only margins apply).
-    pub training: bool,
-    /// The action of the latest control step as applied (clipped to [−1, 1]; first 4 n
-    /// used), zeros at the episode's start; observed with `[observation] previous_action`.
-    pub previous_action: [f32; PREVIOUS_ACTION_MAX],
-}
-
-impl Default for EpisodeState {
-    fn default() -> Self {
-        Self {
-            steps: 0,
-            max_steps: u32::MAX,
-            ret: 0.0,
-            term_sums: [0.0; 8],
-            next_gate: 0,
-            gates_passed: 0,
-            laps: 0,
-            time: 0.0,
-            last_gate0_time: f64::NAN,
-            first_lap_time: f64::NAN,
-            last_flying_lap: f64::NAN,
-            flying_laps: 0,
-            from_start: true,
-            max_speed: 0.0,
-            proximity_events: 0,
-            quad_gate_contacts: 0,
-            training: false,
-            previous_action: [0.0; PREVIOUS_ACTION_MAX],
-        }
-    }
-}
-
-/// Cross-env inputs to a training reset, provided by the vectorized env.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct ResetContext<'a> {
-    /// Curriculum level in [0, 1] (race, training; ignored when the curriculum is off).
-    pub curriculum_level: f64,
-    /// Saved states of the segment to restart in (distributed initialization): flat states,
-    /// each `state_dim` long, and the segment (next gate) they belong to.
-    pub saved: Option<(&'a [f64], u32)>,
-    /// Demonstration starts and the fraction of training resets drawn from them (race; see
-    /// [`crate::race::DemoStart`]). A training reset draws a demo start first with this
-    /// probability; otherwise it proceeds as without demos (distributed init or the nominal
-    /// start). At fraction 0 it draws exactly what it draws without demos.
-    pub demo: Option<(&'a [race::DemoStart], f64)>,
-}
-
-/// Result of one control step of one env.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepOutcome {
-    /// Reward of this step.
-    pub reward: f64,
-    /// Set when the episode ended by a terminal event.
-    pub termination: Option<Termination>,
-    /// True when the episode hit its time limit (and did not terminate).
-    pub truncated: bool,
-}
+use crate::hover::{self, HoverTaskConfig};
+use crate::race::{self, RaceConfig, RaceTask, StepProgress, SubstepTime, Track};
+use crate::registry::{self, builtin_toml};
+use crate::terms;
+use crate::{overlay, Rng, TaskError};
 
 /// Per-thread work space of [`Task::step`].
 #[derive(Debug, Clone)]
@@ -171,8 +29,8 @@ pub struct TaskScratch {
 
 #[derive(Debug, Clone)]
 enum Kind {
-    Hover(crate::config::HoverConfig),
-    Race(Box<(RaceConfig, Track, Option<race::ReferenceIndex>)>),
+    Hover(HoverTaskConfig),
+    Race(Box<RaceTask>),
 }
 
 /// A validated task, shared read-only by all envs.
@@ -193,17 +51,13 @@ impl Task {
         let kind = match &mut config.task {
             TaskKindConfig::Hover(h) => Kind::Hover(*h),
             TaskKindConfig::Race(r) => {
-                let track = match &r.track {
-                    TrackChoice::Name(name) => Track::resolve(name)?,
+                let track = match &r.race.track {
+                    TrackChoice::Name(name) => registry::resolve_track(name)?,
                     TrackChoice::Inline(spec) => Track::new((**spec).clone())?,
                 };
-                r.track = TrackChoice::Inline(Box::new(track.spec.clone()));
+                r.race.track = TrackChoice::Inline(Box::new(track.spec.clone()));
                 config.arena = track.spec.arena;
-                Kind::Race(Box::new((
-                    r.clone(),
-                    track,
-                    r.reference.as_ref().map(race::ReferenceIndex::new),
-                )))
+                Kind::Race(Box::new(RaceTask::new(r, track)))
             }
         };
         config.validate()?;
@@ -238,26 +92,22 @@ impl Task {
         })
     }
 
-    /// Parses and validates TOML text; `source_name` appears in error messages.
+    /// Parses and validates TOML text; `source_name` appears in error messages. An `extends`
+    /// names a built-in or a path relative to the working directory.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, TaskError> {
-        let config: TaskConfig = toml::from_str(text).map_err(|e| TaskError::Parse {
-            source_name: source_name.to_string(),
-            message: e.to_string(),
-        })?;
-        Self::new(config)
+        let table = overlay::load_text(text, source_name)?;
+        Self::new(TaskConfig::from_table(table, source_name)?)
     }
 
-    /// Loads a task file.
+    /// Loads a task file (an `extends` names a built-in or a path relative to the file).
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self, TaskError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        let source = registry::Source::File(path.to_path_buf());
+        let table = overlay::load(&source)?;
+        Self::new(TaskConfig::from_table(table, &source.label())?)
     }
 
-    /// A built-in task (see [`BUILTIN_NAMES`]).
+    /// A built-in task (see [`crate::BUILTIN_NAMES`]).
     ///
     /// ```
     /// let t = slung_tasks::Task::builtin("hover3").unwrap();
@@ -266,19 +116,15 @@ impl Task {
     /// assert_eq!((r.obs_dim(), r.act_dim()), (60, 12));
     /// ```
     pub fn builtin(name: &str) -> Result<Self, TaskError> {
-        let text = builtin_toml(name).ok_or_else(|| TaskError::UnknownBuiltin(name.to_string()))?;
-        Self::from_toml_str(text, &format!("<builtin {name}>"))
+        if builtin_toml(name).is_none() {
+            return Err(TaskError::UnknownBuiltin(name.to_string()));
+        }
+        registry::resolve_task(name, &[])
     }
 
-    /// A built-in name or a path to a TOML file.
+    /// A built-in name or a path to a TOML file: [`crate::resolve_task`] without overrides.
     pub fn resolve(name_or_path: &str) -> Result<Self, TaskError> {
-        if builtin_toml(name_or_path).is_some() {
-            Self::builtin(name_or_path)
-        } else if name_or_path.ends_with(".toml") || Path::new(name_or_path).exists() {
-            Self::from_toml_file(name_or_path)
-        } else {
-            Err(TaskError::UnknownBuiltin(name_or_path.to_string()))
-        }
+        registry::resolve_task(name_or_path, &[])
     }
 
     /// The configuration (race tracks inline, arena from the track).
@@ -293,28 +139,30 @@ impl Task {
     pub fn name(&self) -> &str {
         &self.config.name
     }
-    /// The full configuration as TOML (all defaults filled in), for policy metadata.
+    /// The full configuration as TOML (all defaults filled in, only the fields meaningful for
+    /// the kind, no `extends`), for policy metadata.
     pub fn to_toml(&self) -> &str {
         &self.toml
     }
-    /// The track of a race task.
-    pub fn track(&self) -> Option<&Track> {
+    /// The race part of a race task (parameters, track, reference line).
+    pub fn race(&self) -> Option<&RaceTask> {
         match &self.kind {
-            Kind::Race(b) => Some(&b.1),
+            Kind::Race(r) => Some(r),
             Kind::Hover(_) => None,
         }
     }
+    /// The track of a race task.
+    pub fn track(&self) -> Option<&Track> {
+        self.race().map(|r| &r.track)
+    }
     /// The race parameters of a race task.
     pub fn race_config(&self) -> Option<&RaceConfig> {
-        match &self.kind {
-            Kind::Race(b) => Some(&b.0),
-            Kind::Hover(_) => None,
-        }
+        self.race().map(|r| &r.config)
     }
     /// Hover goal [m, world] of a hover task.
     pub fn hover_goal(&self) -> Option<DVec3> {
         match &self.kind {
-            Kind::Hover(h) => Some(DVec3::from_array(h.goal)),
+            Kind::Hover(h) => Some(DVec3::from_array(h.hover.goal)),
             Kind::Race(_) => None,
         }
     }
@@ -326,7 +174,7 @@ impl Task {
     pub fn own_obs_dim(&self) -> usize {
         match &self.kind {
             Kind::Hover(_) => hover::obs_dim(self.model.n()),
-            Kind::Race(b) => race::obs_dim_gates(self.model.n(), b.0.observe_gates),
+            Kind::Race(r) => race::obs_dim_gates(self.model.n(), r.config.observe_gates),
         }
     }
     fn extra_obs_dim(&self) -> usize {
@@ -359,12 +207,12 @@ impl Task {
     pub fn state_dim(&self) -> usize {
         self.model.layout().len()
     }
-    /// Names of the shaped reward terms logged per episode.
+    /// Names of the shaped reward terms logged per episode (the order of
+    /// [`EpisodeState::terms`]).
     pub fn term_names(&self) -> &'static [&'static str] {
         match &self.kind {
             Kind::Hover(_) => &hover::TERM_NAMES,
-            Kind::Race(b) if b.0.reference.is_some() => &["progress", "reference_excess"],
-            Kind::Race(_) => &["progress"],
+            Kind::Race(r) => r.term_names(),
         }
     }
     /// Fresh per-thread work space.
@@ -401,54 +249,13 @@ impl Task {
         match &self.kind {
             Kind::Hover(h) => {
                 let dist = match mode {
-                    ResetMode::Train => &self.config.reset.train,
-                    ResetMode::Eval => &self.config.reset.eval,
+                    ResetMode::Train => &h.reset.train,
+                    ResetMode::Eval => &h.reset.eval,
                 };
-                hover::sample_start(dist, &self.model, DVec3::from_array(h.goal), rng, state);
+                let goal = DVec3::from_array(h.hover.goal);
+                hover::sample_start(dist, &self.model, goal, rng, state);
             }
-            Kind::Race(b) => {
-                let (rc, track) = (&b.0, &b.1);
-                let base = Disturbance {
-                    position_m: rc.start.position_m,
-                    velocity_mps: rc.start.velocity_mps,
-                    angle_deg: rc.start.angle_deg,
-                };
-                let mut d = base;
-                if mode == ResetMode::Train && rc.curriculum.enabled {
-                    let c = &rc.curriculum;
-                    let level = ctx.curriculum_level.clamp(0.0, 1.0);
-                    d = d.plus(Disturbance {
-                        position_m: level * c.position_m,
-                        velocity_mps: level * c.velocity_mps,
-                        angle_deg: level * c.angle_deg,
-                    });
-                }
-                if let Some((demos, fraction)) = ctx.demo.filter(|(d, f)| !d.is_empty() && *f > 0.0)
-                {
-                    if mode == ResetMode::Train && rng.unit() < fraction {
-                        let demo = &demos[rng.below(demos.len())];
-                        race::demo_start(&rc.start, track, &self.model, demo, state);
-                        ep.next_gate = demo.next_gate % track.len() as u32;
-                        ep.from_start = false;
-                        race::disturb(&self.model, d, rng, state);
-                        return;
-                    }
-                }
-                let sd = self.state_dim();
-                let use_saved = mode == ResetMode::Train
-                    && rc.distributed_init.enabled
-                    && rng.unit() >= rc.distributed_init.start_fraction;
-                match ctx.saved.filter(|(s, _)| use_saved && s.len() >= sd) {
-                    Some((states, segment)) => {
-                        let k = rng.below(states.len() / sd);
-                        state.copy_from_slice(&states[k * sd..(k + 1) * sd]);
-                        ep.next_gate = segment % track.len() as u32;
-                        ep.from_start = false;
-                    }
-                    None => race::nominal_start(&rc.start, track, &self.model, state),
-                }
-                race::disturb(&self.model, d, rng, state);
-            }
+            Kind::Race(r) => r.reset(&self.model, mode, rng, state, ep, ctx),
         }
     }
 
@@ -460,19 +267,11 @@ impl Task {
         if self.config.observation.previous_action {
             extra[..self.act_dim()].copy_from_slice(&ep.previous_action[..self.act_dim()]);
         }
-        let out = own;
         match &self.kind {
-            Kind::Hover(h) => hover::observe(h, &self.model, &s, out),
-            Kind::Race(b) => race::observe(
-                &b.1,
-                &self.model,
-                &s,
-                ep.next_gate as usize,
-                b.0.observe_gates,
-                out,
-            ),
+            Kind::Hover(h) => hover::observe(&h.hover, &self.model, &s, own),
+            Kind::Race(r) => r.observe(&self.model, &s, ep, own),
         }
-        for v in out.iter_mut().chain(extra.iter_mut()) {
+        for v in own.iter_mut().chain(extra.iter_mut()) {
             if !v.is_finite() {
                 *v = 0.0;
             }
@@ -495,7 +294,10 @@ impl Task {
     }
 
     /// Advances one env by one control step under `action` (length 4 n): maps it, integrates
-    /// `substeps` dynamics steps (stopping at a crash), scores the result.
+    /// `substeps` dynamics steps (stopping at a crash or divergence), lets the kind score each
+    /// substep's payload path (race: gate passages, progress, gate-frame crashes), checks the
+    /// arena, and scores the result (a crash: the kind's bonuses so far minus the crash
+    /// penalty; otherwise the kind's reward).
     pub fn step(
         &self,
         state: &mut [f64],
@@ -520,17 +322,12 @@ impl Task {
         let sim = &self.config.sim;
         let h = sim.control_dt / f64::from(sim.substeps);
         let layout = self.model.layout();
-        let race = match &self.kind {
-            Kind::Race(b) => Some((&b.0, &b.1)),
-            Kind::Hover(_) => None,
-        };
         let t0 = ep.time;
-        let mut progress = 0.0;
-        let mut bonus = 0.0;
-        if race.is_some() {
+        let mut acc = StepProgress::default();
+        if self.race().is_some() {
             let s = StateRef::new(state, layout);
-            for i in 0..self.model.n() {
-                scratch.quads_before[i] = s.quad_position(&self.model, i);
+            for (i, q) in scratch.quads_before.iter_mut().enumerate() {
+                *q = s.quad_position(&self.model, i);
             }
         }
         let mut termination = None;
@@ -548,61 +345,12 @@ impl Task {
                 termination = Some(Termination::Diverged);
                 break;
             }
-            let b = s.payload_position();
-            if let Some((rc, track)) = race {
-                let target = ep.next_gate as usize;
-                let margin = if ep.training {
-                    rc.train_gate_margin_m
-                } else {
-                    0.0
-                };
-                let dist = |k: usize, p: DVec3| {
-                    let gate = &track.gates[k];
-                    match rc.progress_to {
-                        ProgressTarget::Centre => (p - gate.centre).length(),
-                        ProgressTarget::Opening => gate.distance_to_opening(p, margin),
-                    }
-                };
-                match race::gate_event_with_margin(track, target, a, b, margin) {
-                    GateEvent::Frame(p) => {
-                        termination = Some(Termination::Crash(Crash {
-                            kind: CrashKind::Gate,
-                            position: p,
-                            impact_speed: s.payload_velocity().length(),
-                        }));
-                        break;
-                    }
-                    GateEvent::Passed(frac) => {
-                        let cross = a + frac * (b - a);
-                        progress += dist(target, a) - dist(target, cross);
-                        let t = t0 + (f64::from(sub) + frac) * h;
-                        ep.gates_passed += 1;
-                        bonus += self.config.reward.gate_bonus;
-                        if target == 0 {
-                            if ep.last_gate0_time.is_finite() {
-                                ep.last_flying_lap = t - ep.last_gate0_time;
-                                ep.flying_laps += 1;
-                            }
-                            ep.last_gate0_time = t;
-                        }
-                        if target + 1 == track.len() {
-                            ep.laps += 1;
-                            bonus += self.config.reward.lap_bonus;
-                            if ep.laps == 1 && ep.from_start {
-                                ep.first_lap_time = t;
-                            }
-                        }
-                        ep.next_gate = ((target + 1) % track.len()) as u32;
-                        let next = ep.next_gate as usize;
-                        progress += match rc.progress_at_passage {
-                            ProgressAtPassage::Restart => dist(next, cross) - dist(next, b),
-                            ProgressAtPassage::Continuous => {
-                                dist(target, cross) + dist(next, track.gates[target].centre)
-                                    - dist(next, b)
-                            }
-                        };
-                    }
-                    GateEvent::None => progress += dist(target, a) - dist(target, b),
+            if let Some(r) = self.race() {
+                let b = s.payload_position();
+                let time = SubstepTime { t0, index: sub, h };
+                if let Some(c) = race::progress::substep(r, ep, &mut acc, a, b, &s, time) {
+                    termination = Some(Termination::Crash(c));
+                    break;
                 }
             }
             if let Some(c) = terms::arena_crash(&self.config.arena, &s) {
@@ -617,50 +365,19 @@ impl Task {
         }
         let reward = match termination {
             Some(Termination::Diverged) => 0.0,
-            Some(Termination::Crash(c)) => {
-                bonus
-                    - (self.config.reward.crash_per_mps * c.impact_speed
-                        + self.config.reward.crash_base)
-            }
+            Some(Termination::Crash(c)) => acc.bonus - self.config.crash.penalty(c.impact_speed),
             _ => match &self.kind {
                 Kind::Hover(hc) => {
-                    let t = hover::reward_terms(hc, &self.model, &s);
-                    let w = hover::weights(&self.config.reward);
-                    for k in 0..t.len() {
-                        ep.term_sums[k] += t[k];
-                    }
-                    t.iter().zip(&w).map(|(a, b)| a * b).sum()
+                    hover::reward::reward(&hc.hover, &hc.reward, &self.model, &s, &mut ep.terms)
                 }
-                Kind::Race(b) => {
-                    let (rc, track) = (&b.0, &b.1);
-                    for i in 0..self.model.n() {
-                        scratch.quads_after[i] = s.quad_position(&self.model, i);
-                    }
-                    ep.quad_gate_contacts += race::quad_gate_contacts(
-                        track,
-                        &scratch.quads_before,
-                        &scratch.quads_after,
-                    );
-                    if race::quads_too_close(&self.model, &s, rc.proximity_m) {
-                        ep.proximity_events += 1;
-                    }
-                    ep.term_sums[0] += progress;
-                    let rates = (0..self.model.n())
-                        .map(|i| s.quad_angular_velocity(i).length())
-                        .sum::<f64>()
-                        / self.model.n() as f64;
-                    let off_line = match (&rc.reference, &b.2) {
-                        (Some(rf), Some(index)) => {
-                            let excess = index.excess(s.payload_position());
-                            ep.term_sums[1] += excess;
-                            rf.weight * excess
-                        }
-                        _ => 0.0,
-                    };
-                    self.config.reward.progress * progress + bonus
-                        - self.config.reward.body_rate_penalty * rates
-                        - off_line
-                }
+                Kind::Race(r) => r.reward(
+                    &self.model,
+                    &s,
+                    &acc,
+                    ep,
+                    &scratch.quads_before,
+                    &mut scratch.quads_after,
+                ),
             },
         };
         ep.ret += reward;

@@ -6,7 +6,7 @@
 use glam::{DVec3, EulerRot};
 use slung_dynamics::{Model, StateRef};
 
-use crate::config::ArenaConfig;
+use crate::arena::ArenaConfig;
 
 /// Writes `v` as three `f32` at `out[..3]`.
 #[inline]

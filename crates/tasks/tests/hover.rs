@@ -82,14 +82,12 @@ fn eval_starts_respect_the_documented_distribution() {
 fn reward_is_largest_at_rest_on_the_goal_and_crashes_are_penalized_by_impact_speed() {
     let task = Task::builtin("hover3").unwrap();
     let model = task.model();
-    let w = task.config().reward;
     let state = State::hover(model, [0.0, 0.0, 5.0]);
     let hc = slung_tasks::config::HoverConfig {
         goal: [0.0, 0.0, 5.0],
     };
     let terms = slung_tasks::hover::reward_terms(&hc, model, &state.view());
     assert!(terms.iter().all(|t| (t - 1.0).abs() < 1e-12), "{terms:?}");
-    let _ = w;
     // A payload falling onto the ground.
     let mut s = State::hover(model, [0.0, 0.0, 0.02]).as_slice().to_vec();
     s[5] = -3.0;
@@ -105,9 +103,7 @@ fn reward_is_largest_at_rest_on_the_goal_and_crashes_are_penalized_by_impact_spe
         Some(Termination::Crash(c)) => {
             assert_eq!(c.kind.name(), "ground");
             assert!((c.impact_speed - 3.0).abs() < 0.1, "{}", c.impact_speed);
-            assert!(
-                (out.reward + task.config().reward.crash_per_mps * c.impact_speed).abs() < 1e-9
-            );
+            assert!((out.reward + task.config().crash.crash_per_mps * c.impact_speed).abs() < 1e-9);
         }
         other => panic!("expected a ground crash, got {other:?}"),
     }

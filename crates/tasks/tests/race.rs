@@ -3,7 +3,8 @@
 use glam::DVec3;
 use slung_dynamics::{State, StateRef};
 use slung_tasks::race::{gate_event, GateEvent};
-use slung_tasks::track::{Crossing, Track, BUILTIN_TRACKS};
+use slung_tasks::race::{Crossing, Track};
+use slung_tasks::registry::BUILTIN_TRACKS;
 use slung_tasks::{EpisodeState, ResetMode, Rng, StepOutcome, Task, Termination};
 
 fn split_s() -> Track {
@@ -86,8 +87,8 @@ fn fast_crossing_within_one_control_step_is_detected() {
     let task = Task::builtin("race1").unwrap();
     let model = task.model();
     let (s, ep, out) = coast(&task, c - DVec3::new(0.5, 0.0, 0.0), 60.0, false);
-    assert_eq!(ep.gates_passed, 1, "{out:?}");
-    assert_eq!(ep.next_gate, 1);
+    assert_eq!(ep.race.gates_passed, 1, "{out:?}");
+    assert_eq!(ep.race.next_gate, 1);
     assert!(StateRef::new(&s, model.layout()).payload_position().x > c.x + 0.5);
     assert!(out.reward > 0.9, "progress reward ≈ 1.2 m: {}", out.reward);
 }
@@ -132,22 +133,22 @@ fn laps_are_counted_in_order() {
     };
     // Gate 2 first: not the target, nothing counted.
     through(2, &mut ep);
-    assert_eq!((ep.gates_passed, ep.next_gate), (0, 0));
+    assert_eq!((ep.race.gates_passed, ep.race.next_gate), (0, 0));
     for lap in 1..=2u32 {
         for k in 0..track.len() {
             through(k, &mut ep);
         }
-        assert_eq!(ep.laps, lap);
-        assert_eq!(ep.next_gate, 0);
+        assert_eq!(ep.race.laps, lap);
+        assert_eq!(ep.race.next_gate, 0);
     }
-    assert_eq!(ep.gates_passed, 14);
-    assert!(ep.first_lap_time > 0.0);
-    assert_eq!(ep.flying_laps, 1);
+    assert_eq!(ep.race.gates_passed, 14);
+    assert!(ep.race.first_lap_time > 0.0);
+    assert_eq!(ep.race.flying_laps, 1);
     // 7 steps of 20 ms between gate-1 passages.
     assert!(
-        (ep.last_flying_lap - 7.0 * 0.02).abs() < 1e-9,
+        (ep.race.last_flying_lap - 7.0 * 0.02).abs() < 1e-9,
         "{}",
-        ep.last_flying_lap
+        ep.race.last_flying_lap
     );
 }
 
@@ -189,7 +190,7 @@ fn race_observation_layout() {
 
 #[test]
 fn malformed_tracks_are_refused_naming_the_field() {
-    let base = slung_tasks::track::builtin_track_toml("split_s").unwrap();
+    let base = slung_tasks::registry::builtin_track_toml("split_s").unwrap();
     let bad = |text: &str| Track::from_toml_str(text, "t").unwrap_err().to_string();
     let no_gates: String = base.split("[[gates]]").next().unwrap().to_string() + "gates = []\n";
     assert!(bad(&no_gates).contains("gates"), "{}", bad(&no_gates));
@@ -314,7 +315,7 @@ fn continuous_progress_credits_the_change_of_target_at_a_passage() {
             let task = Task::from_toml_str(&text, "t").unwrap();
             let track = task.track().unwrap();
             let (g0, g1) = (track.gates[0], track.gates[1]);
-            let d = |g: &slung_tasks::track::Gate, p: DVec3| match target {
+            let d = |g: &slung_tasks::race::Gate, p: DVec3| match target {
                 "centre" => (p - g.centre).length(),
                 _ => g.distance_to_opening(p, 0.0),
             };
@@ -322,7 +323,7 @@ fn continuous_progress_credits_the_change_of_target_at_a_passage() {
                 // 0.1 m before gate 0's plane (passing +x), `side` m off its centre, at 10 m/s.
                 let p0 = g0.centre - 0.1 * DVec3::X + side * DVec3::Y;
                 let (s, ep, out) = coast(&task, p0, 10.0, false);
-                assert_eq!(ep.gates_passed, 1, "{target} {passage}");
+                assert_eq!(ep.race.gates_passed, 1, "{target} {passage}");
                 let p1 = StateRef::new(&s, task.model().layout()).payload_position();
                 let cross = p0 + (g0.centre.x - p0.x) / (p1.x - p0.x) * (p1 - p0);
                 let want = match passage {
@@ -361,7 +362,7 @@ fn observing_two_gates_appends_the_gate_after_next() {
             let mut s = vec![0.0; two.state_dim()];
             let mut ep = EpisodeState::default();
             two.reset(ResetMode::Eval, &mut Rng::new(3, 0), &mut s, &mut ep);
-            ep.next_gate = next;
+            ep.race.next_gate = next;
             let (mut o1, mut o2) = (vec![0.0f32; one.obs_dim()], vec![0.0f32; two.obs_dim()]);
             one.observe(&s, &ep, &mut o1);
             two.observe(&s, &ep, &mut o2);
@@ -520,7 +521,7 @@ fn malformed_demo_starts_are_refused() {
 #[test]
 fn training_resets_draw_demo_starts_with_their_fraction() {
     use slung_tasks::race::DemoStart;
-    use slung_tasks::ResetContext;
+    use slung_tasks::{DemoStarts, ResetContext};
     let task = Task::builtin("race3").unwrap();
     let gates = task.track().unwrap().len();
     let demos = [DemoStart::new(
@@ -540,15 +541,24 @@ fn training_resets_draw_demo_starts_with_their_fraction() {
     };
     let none = ResetContext::default();
     let zero = ResetContext {
-        demo: Some((&demos, 0.0)),
+        demo: Some(DemoStarts {
+            starts: &demos,
+            fraction: 0.0,
+        }),
         ..Default::default()
     };
     let all = ResetContext {
-        demo: Some((&demos, 1.0)),
+        demo: Some(DemoStarts {
+            starts: &demos,
+            fraction: 1.0,
+        }),
         ..Default::default()
     };
     let half = ResetContext {
-        demo: Some((&demos, 0.5)),
+        demo: Some(DemoStarts {
+            starts: &demos,
+            fraction: 0.5,
+        }),
         ..Default::default()
     };
     let mut on_demo = 0;
@@ -565,12 +575,15 @@ fn training_resets_draw_demo_starts_with_their_fraction() {
             (p - DVec3::new(1.0, 2.0, 4.0)).length() < 0.2,
             "disturbed around the demo"
         );
-        assert_eq!(ep.next_gate, 4);
-        assert!(!ep.from_start);
+        assert_eq!(ep.race.next_gate, 4);
+        assert!(!ep.race.from_start);
         let (s, ep) = draw(ResetMode::Eval, &all, seed);
-        assert!(ep.from_start && ep.next_gate == 0, "eval ignores demos");
+        assert!(
+            ep.race.from_start && ep.race.next_gate == 0,
+            "eval ignores demos"
+        );
         assert!((StateRef::new(&s, task.model().layout()).payload_position() - p).length() > 1.0);
-        if !draw(ResetMode::Train, &half, seed).1.from_start {
+        if !draw(ResetMode::Train, &half, seed).1.race.from_start {
             on_demo += 1;
         }
     }
@@ -612,7 +625,7 @@ fn reference_tube_costs_weight_per_metre_outside_it() {
     let excess = 4.0 - z - 0.5;
     assert!(excess > 1.0);
     assert!((out0.reward - out1.reward - 0.3 * excess).abs() < 1e-12);
-    assert!((ep1.term_sums[1] - excess).abs() < 1e-12);
+    assert!((ep1.terms[1] - excess).abs() < 1e-12);
     let (_, _, inside) = coast(&with_line(0.3, 2.5), p, 3.0, true);
     assert_eq!(inside.reward, out0.reward, "no cost inside the tube");
     let bad = |table: &str| {
@@ -639,13 +652,31 @@ fn reference_tube_costs_weight_per_metre_outside_it() {
 }
 
 /// The indexed distance used in the reward equals the brute-force distance over every segment,
-/// for points near and far from the race3 point-mass line.
+/// for points near and far from two lines: the split_s gate centres joined into a closed lap
+/// (densified, so the index holds many runs of segments) and a short line with a degenerate
+/// (zero-length) segment.
 #[test]
 fn reference_index_matches_the_brute_force_distance() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/race3_ref.toml");
-    let task = Task::from_toml_file(path).unwrap();
-    let rf = task.race_config().unwrap().reference.as_ref().unwrap();
-    let index = slung_tasks::race::ReferenceIndex::new(rf);
+    let track = split_s();
+    let mut lap = Vec::new();
+    for k in 0..track.len() {
+        let (a, b) = (
+            track.gates[k].centre,
+            track.gates[(k + 1) % track.len()].centre,
+        );
+        for j in 0..25 {
+            lap.push((a + (b - a) * (f64::from(j) / 25.0)).to_array());
+        }
+    }
+    lap.push(track.gates[0].centre.to_array());
+    let short = vec![[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [2.0, 1.0, 3.0]];
+    let rf = slung_tasks::race::ReferenceConfig {
+        weight: 1.0,
+        tube_m: 0.3,
+        lines: vec![lap, short],
+    };
+    assert!(rf.lines[0].len() > 4 * slung_tasks::race::ReferenceIndex::CHUNK);
+    let index = slung_tasks::race::ReferenceIndex::new(&rf);
     let mut rng = Rng::new(4, 2);
     for k in 0..2000 {
         let spread = if k % 2 == 0 { 0.5 } else { 12.0 };

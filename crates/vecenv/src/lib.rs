@@ -38,7 +38,10 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use slung_tasks::race::DemoStart;
 use slung_tasks::terms::CrashKind;
-use slung_tasks::{EpisodeState, ResetContext, ResetMode, Rng, Task, TaskScratch, Termination};
+use slung_tasks::{
+    DemoStarts, EpisodeState, ResetContext, ResetMode, Rng, SavedStates, Task, TaskScratch,
+    TermSums, Termination,
+};
 use thiserror::Error;
 
 /// Errors of the vectorized env.
@@ -145,7 +148,7 @@ pub struct Finished {
     /// True when it hit the time limit.
     pub truncated: bool,
     /// Unweighted shaped reward terms, summed over the episode.
-    pub term_sums: [f64; 8],
+    pub term_sums: TermSums,
     /// The episode's final bookkeeping (race: gates, laps, lap times, …).
     pub episode: EpisodeState,
 }
@@ -205,10 +208,13 @@ impl SegmentPool {
         self.pushes[segment] += 1;
     }
 
-    fn saved(&self) -> Option<(&[f64], u32)> {
+    fn saved(&self) -> Option<SavedStates<'_>> {
         let seg = self.crash_segment?;
         let buf = &self.states[seg as usize];
-        (!buf.is_empty()).then_some((buf.as_slice(), seg))
+        (!buf.is_empty()).then_some(SavedStates {
+            states: buf.as_slice(),
+            segment: seg,
+        })
     }
 }
 
@@ -400,7 +406,10 @@ impl VecEnv {
         let ctx = ResetContext {
             curriculum_level: level,
             saved: saved_pool.as_ref().and_then(SegmentPool::saved),
-            demo: demo.as_ref().map(|(d, f)| (&d[..], *f)),
+            demo: demo.as_ref().map(|(d, f)| DemoStarts {
+                starts: &d[..],
+                fraction: *f,
+            }),
         };
         let chunks = self.chunks();
         pool.install(|| {
@@ -424,7 +433,7 @@ impl VecEnv {
                             steps: ep.steps,
                             termination: out.termination,
                             truncated: out.truncated,
-                            term_sums: ep.term_sums,
+                            term_sums: ep.terms,
                             episode: *ep,
                         });
                         if auto {
@@ -447,13 +456,16 @@ impl VecEnv {
                 match &self.finished[e] {
                     Some(f) => {
                         if matches!(f.termination, Some(Termination::Crash(_))) {
-                            p.crash_segment = Some(f.episode.next_gate);
+                            p.crash_segment = Some(f.episode.race.next_gate);
                         }
                     }
                     None => {
                         let ep = &self.episodes[e];
                         if self.active[e] && ep.steps > 0 && ep.steps % p.every == 0 {
-                            p.push(ep.next_gate as usize, &self.states[e * sd..(e + 1) * sd]);
+                            p.push(
+                                ep.race.next_gate as usize,
+                                &self.states[e * sd..(e + 1) * sd],
+                            );
                         }
                     }
                 }
@@ -483,8 +495,8 @@ impl VecEnv {
             for k in 0..8 {
                 l.terms[k] += f.term_sums[k] / f64::from(f.steps.max(1));
             }
-            l.gates += f64::from(f.episode.gates_passed);
-            l.laps += f64::from(f.episode.laps);
+            l.gates += f64::from(f.episode.race.gates_passed);
+            l.laps += f64::from(f.episode.race.laps);
         }
         Ok(())
     }
@@ -669,10 +681,10 @@ impl VecEnv {
             )));
         }
         let gates = self.task.track().map_or(0, |t| t.len());
-        if gates > 0 && snap.episode.next_gate as usize >= gates {
+        if gates > 0 && snap.episode.race.next_gate as usize >= gates {
             return Err(EnvError::Snapshot(format!(
                 "next gate {} is not a gate of the track ({gates} gates)",
-                snap.episode.next_gate
+                snap.episode.race.next_gate
             )));
         }
         let od = self.task.obs_dim();

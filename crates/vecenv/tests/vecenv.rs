@@ -199,7 +199,7 @@ fn curriculum_rises_and_distributed_init_restarts_mid_track() {
             .collect();
         e.step(&act).unwrap();
         for i in 0..50 {
-            if e.episode_lengths()[i] == 0 && !e.episode(i).from_start {
+            if e.episode_lengths()[i] == 0 && !e.episode(i).race.from_start {
                 mid_track += 1;
             }
         }
@@ -253,7 +253,7 @@ fn demo_starts_are_validated_and_used_by_training_resets() {
             if race.finished(i).is_some() {
                 restarts += 1;
                 let ep = race.episode(i);
-                assert!(!ep.from_start && ep.next_gate == 5);
+                assert!(!ep.race.from_start && ep.race.next_gate == 5);
             }
         }
     }
@@ -274,7 +274,7 @@ fn demo_starts_are_validated_and_used_by_training_resets() {
         for i in 0..4 {
             if eval.finished(i).is_some() && eval.is_active(i) {
                 eval_restarts += 1;
-                assert!(eval.episode(i).from_start && eval.episode(i).next_gate == 0);
+                assert!(eval.episode(i).race.from_start && eval.episode(i).race.next_gate == 0);
             }
         }
     }
@@ -411,7 +411,7 @@ fn snapshots_that_do_not_fit_are_refused() {
     let err = a.restore(1, &bad).unwrap_err().to_string();
     assert!(err.contains("value 4") && err.contains("NaN"), "{err}");
     let mut bad = snap.clone();
-    bad.episode.next_gate = 7;
+    bad.episode.race.next_gate = 7;
     let err = a.restore(1, &bad).unwrap_err().to_string();
     assert!(err.contains("next gate 7"), "{err}");
     assert!(a.restore(0, &snap).is_ok());

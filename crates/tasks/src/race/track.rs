@@ -10,7 +10,8 @@
 use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::config::ArenaConfig;
+use crate::arena::ArenaConfig;
+use crate::error::finite;
 use crate::TaskError;
 
 /// Start pose of a track.
@@ -132,7 +133,7 @@ impl Gate {
     ///
     /// ```
     /// use glam::DVec3;
-    /// let g = &slung_tasks::track::Track::resolve("split_s").unwrap().gates[0]; // passing +x
+    /// let g = &slung_tasks::resolve_track("split_s").unwrap().gates[0]; // passing +x
     /// let ahead = g.centre - 2.0 * DVec3::X + 0.5 * DVec3::Y;
     /// assert!((g.distance_to_opening(ahead, 0.0) - 2.0).abs() < 1e-12);
     /// let beside = g.centre + 1.75 * DVec3::Y;
@@ -193,29 +194,6 @@ pub struct Track {
     pub gates: Vec<Gate>,
 }
 
-/// Built-in track names.
-pub const BUILTIN_TRACKS: [&str; 3] = ["circle", "figure8", "split_s"];
-
-/// TOML text of a built-in track.
-pub fn builtin_track_toml(name: &str) -> Option<&'static str> {
-    match name {
-        "circle" => Some(include_str!("../../../tracks/circle.toml")),
-        "figure8" => Some(include_str!("../../../tracks/figure8.toml")),
-        "split_s" => Some(include_str!("../../../tracks/split_s.toml")),
-        _ => None,
-    }
-}
-
-fn finite(field: &str, v: &[f64]) -> Result<(), TaskError> {
-    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-        return Err(TaskError::invalid(
-            format!("{field}[{k}]"),
-            "must be finite",
-        ));
-    }
-    Ok(())
-}
-
 impl Track {
     /// Validates a spec. Errors name the field (`gates[2].opening`, …).
     pub fn new(spec: TrackSpec) -> Result<Self, TaskError> {
@@ -225,7 +203,7 @@ impl Track {
                 "a track needs at least one gate",
             ));
         }
-        spec.arena.validate()?;
+        spec.arena.validate("arena")?;
         finite("start.position", &spec.start.position)?;
         finite("start.yaw_deg", &[spec.start.yaw_deg])?;
         if !spec.arena.contains(spec.start.position) {
@@ -304,16 +282,9 @@ impl Track {
         Self::new(spec)
     }
 
-    /// A built-in track name or a path to a track TOML file.
+    /// A built-in track name or a path to a track TOML file: [`crate::resolve_track`].
     pub fn resolve(name_or_path: &str) -> Result<Self, TaskError> {
-        if let Some(text) = builtin_track_toml(name_or_path) {
-            return Self::from_toml_str(text, &format!("<builtin track {name_or_path}>"));
-        }
-        let text = std::fs::read_to_string(name_or_path).map_err(|source| TaskError::Io {
-            path: name_or_path.to_string(),
-            source,
-        })?;
-        Self::from_toml_str(&text, name_or_path)
+        crate::registry::resolve_track(name_or_path)
     }
 
     /// Number of gates.

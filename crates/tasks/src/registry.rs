@@ -1,0 +1,146 @@
+//! The built-in tasks and tracks (TOML files owned by this crate, `configs/` and `tracks/`),
+//! and the one resolver that the CLI, the vectorized env and the Python module use.
+//!
+//! Rule for a name or path, for tasks and tracks alike: a built-in name first, else an existing
+//! file, else an error naming what was given and listing the built-ins (a missing file, when
+//! the argument looks like a path — it ends in `.toml` or holds a `/` — is reported as such).
+//! Task files may say `extends = "race3"` and override only what they name, and overrides
+//! `key.path=value` apply after that (see [`crate::overlay`]).
+//!
+//! ```
+//! use slung_tasks::{resolve_task, Override};
+//! let t = resolve_task("race3", &[Override::parse("sim.substeps=4").unwrap()]).unwrap();
+//! assert_eq!(t.config().sim.substeps, 4);
+//! let e = resolve_task("race9", &[]).unwrap_err().to_string();
+//! assert!(e.contains("race9") && e.contains("hover1, hover3, race1, race3"));
+//! assert_eq!(slung_tasks::resolve_track("circle").unwrap().spec.name, "circle");
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use crate::overlay::{self, Override};
+use crate::race::Track;
+use crate::{Task, TaskConfig, TaskError};
+
+/// Built-in task names.
+pub const BUILTIN_NAMES: [&str; 8] = [
+    "hover1",
+    "hover3",
+    "race1",
+    "race3",
+    "race1_circle",
+    "race3_circle",
+    "race1_figure8",
+    "race3_figure8",
+];
+
+/// TOML text of a built-in task.
+pub fn builtin_toml(name: &str) -> Option<&'static str> {
+    match name {
+        "hover1" => Some(include_str!("../configs/hover1.toml")),
+        "hover3" => Some(include_str!("../configs/hover3.toml")),
+        "race1" => Some(include_str!("../configs/race1.toml")),
+        "race3" => Some(include_str!("../configs/race3.toml")),
+        "race1_circle" => Some(include_str!("../configs/race1_circle.toml")),
+        "race3_circle" => Some(include_str!("../configs/race3_circle.toml")),
+        "race1_figure8" => Some(include_str!("../configs/race1_figure8.toml")),
+        "race3_figure8" => Some(include_str!("../configs/race3_figure8.toml")),
+        _ => None,
+    }
+}
+
+/// Built-in track names.
+pub const BUILTIN_TRACKS: [&str; 3] = ["circle", "figure8", "split_s"];
+
+/// TOML text of a built-in track.
+pub fn builtin_track_toml(name: &str) -> Option<&'static str> {
+    match name {
+        "circle" => Some(include_str!("../tracks/circle.toml")),
+        "figure8" => Some(include_str!("../tracks/figure8.toml")),
+        "split_s" => Some(include_str!("../tracks/split_s.toml")),
+        _ => None,
+    }
+}
+
+/// Where a task's or track's TOML text comes from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// A built-in, by name.
+    Builtin(&'static str),
+    /// A file.
+    File(PathBuf),
+}
+
+impl Source {
+    /// How errors name it: `<builtin NAME>` or the path.
+    pub fn label(&self) -> String {
+        match self {
+            Source::Builtin(name) => format!("<builtin {name}>"),
+            Source::File(p) => p.display().to_string(),
+        }
+    }
+}
+
+fn looks_like_path(s: &str) -> bool {
+    s.ends_with(".toml") || s.contains('/') || s.contains(std::path::MAIN_SEPARATOR)
+}
+
+fn not_found(s: &str) -> TaskError {
+    TaskError::Io {
+        path: s.to_string(),
+        source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+    }
+}
+
+/// Finds a task: a built-in name, else an existing file; errors list the built-ins.
+pub fn locate_task(name_or_path: &str) -> Result<Source, TaskError> {
+    if let Some(name) = BUILTIN_NAMES.iter().find(|n| **n == name_or_path) {
+        Ok(Source::Builtin(name))
+    } else if Path::new(name_or_path).is_file() {
+        Ok(Source::File(PathBuf::from(name_or_path)))
+    } else if looks_like_path(name_or_path) {
+        Err(not_found(name_or_path))
+    } else {
+        Err(TaskError::UnknownBuiltin(name_or_path.to_string()))
+    }
+}
+
+/// The task config named by a built-in name or a file path, with `extends` chains merged and
+/// `overrides` applied in order (not yet validated: [`Task::new`] does that).
+pub fn resolve_task_config(
+    name_or_path: &str,
+    overrides: &[Override],
+) -> Result<TaskConfig, TaskError> {
+    let source = locate_task(name_or_path)?;
+    let label = source.label();
+    let mut table = overlay::load(&source)?;
+    for o in overrides {
+        o.apply(&mut table)?;
+    }
+    TaskConfig::from_table(table, &label)
+}
+
+/// The validated task named by a built-in name or a file path, with overrides (see
+/// [`resolve_task_config`]).
+pub fn resolve_task(name_or_path: &str, overrides: &[Override]) -> Result<Task, TaskError> {
+    Task::new(resolve_task_config(name_or_path, overrides)?)
+}
+
+/// The validated track named by a built-in track name or a path to a track TOML file.
+pub fn resolve_track(name_or_path: &str) -> Result<Track, TaskError> {
+    if let Some(text) = builtin_track_toml(name_or_path) {
+        return Track::from_toml_str(text, &format!("<builtin track {name_or_path}>"));
+    }
+    if !Path::new(name_or_path).is_file() {
+        return Err(if looks_like_path(name_or_path) {
+            not_found(name_or_path)
+        } else {
+            TaskError::UnknownTrack(name_or_path.to_string())
+        });
+    }
+    let text = std::fs::read_to_string(name_or_path).map_err(|source| TaskError::Io {
+        path: name_or_path.to_string(),
+        source,
+    })?;
+    Track::from_toml_str(&text, name_or_path)
+}
