@@ -374,3 +374,23 @@ fn the_resolver_tries_builtins_then_files() {
         Task::builtin("race1").unwrap().to_toml()
     );
 }
+
+/// The built-in tasks on other tracks are overlays of race1 / race3: each resolves to its base
+/// with only the name and the track changed.
+#[test]
+fn builtin_track_variants_are_their_base_on_another_track() {
+    for n in [1, 3] {
+        for track in ["circle", "figure8"] {
+            let name = format!("race{n}_{track}");
+            let text = builtin_toml(&name).unwrap();
+            assert!(text.contains(&format!("extends = \"race{n}\"")), "{name}");
+            let full = builtin_toml(&format!("race{n}"))
+                .unwrap()
+                .replace(&format!("name = \"race{n}\""), &format!("name = \"{name}\""))
+                .replace("track = \"split_s\"", &format!("track = \"{track}\""));
+            let want = Task::from_toml_str(&full, "full").unwrap();
+            let got = Task::builtin(&name).unwrap();
+            assert_eq!(got.to_toml(), want.to_toml(), "{name}");
+        }
+    }
+}
