@@ -386,7 +386,10 @@ fn builtin_track_variants_are_their_base_on_another_track() {
             assert!(text.contains(&format!("extends = \"race{n}\"")), "{name}");
             let full = builtin_toml(&format!("race{n}"))
                 .unwrap()
-                .replace(&format!("name = \"race{n}\""), &format!("name = \"{name}\""))
+                .replace(
+                    &format!("name = \"race{n}\""),
+                    &format!("name = \"{name}\""),
+                )
                 .replace("track = \"split_s\"", &format!("track = \"{track}\""));
             let want = Task::from_toml_str(&full, "full").unwrap();
             let got = Task::builtin(&name).unwrap();
