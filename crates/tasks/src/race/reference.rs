@@ -44,9 +44,7 @@ impl ReferenceConfig {
         }
         best.sqrt()
     }
-}
 
-impl ReferenceConfig {
     /// Checks finite weights ≥ 0 and at least one line, each of at least 2 finite points;
     /// errors name `{prefix}.field`.
     pub fn validate(&self, prefix: &str) -> Result<(), TaskError> {
