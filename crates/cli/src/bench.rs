@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Result};
 use serde::Serialize;
 use slung_dynamics::{derivative, presets, Input, Integrator, Scratch};
-use slung_tasks::{ResetMode, Rng, Task};
+use slung_tasks::{ResetMode, Rng};
 use slung_vecenv::{VecEnv, VecEnvConfig};
 
 /// Benchmarks.
