@@ -23,6 +23,7 @@ class VecEnv:
         threads: int = 0,
         mode: str = "train",
         auto_reset: bool = True,
+        overrides: Sequence[str] = (),
     ) -> None: ...
     @property
     def num_envs(self) -> int: ...

@@ -38,22 +38,22 @@ impl PySnapshot {
     /// Race: 0-based index of the next gate to pass.
     #[getter]
     fn next_gate(&self) -> u32 {
-        self.0.episode.next_gate
+        self.0.episode.race.next_gate
     }
     /// Race: gates passed in the episode.
     #[getter]
     fn gates_passed(&self) -> u32 {
-        self.0.episode.gates_passed
+        self.0.episode.race.gates_passed
     }
     /// Race: laps completed.
     #[getter]
     fn laps(&self) -> u32 {
-        self.0.episode.laps
+        self.0.episode.race.laps
     }
     /// Race: time at which the first lap from the start pose was completed [s]; NaN before.
     #[getter]
     fn first_lap_time(&self) -> f64 {
-        self.0.episode.first_lap_time
+        self.0.episode.race.first_lap_time
     }
     /// Sum of rewards in the episode so far.
     #[getter]
@@ -91,8 +91,8 @@ impl PySnapshot {
             self.0.task,
             self.0.episode.steps,
             self.0.episode.time,
-            self.0.episode.next_gate,
-            self.0.episode.laps
+            self.0.episode.race.next_gate,
+            self.0.episode.race.laps
         )
     }
 }

@@ -31,7 +31,7 @@ struct GateInfo {
 
 impl TrackInfo {
     /// The values of `track`.
-    pub fn new(track: &slung_tasks::track::Track) -> Self {
+    pub fn new(track: &slung_tasks::race::Track) -> Self {
         let spec = &track.spec;
         let gates = track
             .gates

@@ -17,9 +17,11 @@ use crate::track::TrackInfo;
 
 /// The Rust vectorized environment: `num_envs` copies of one task, stepped in parallel.
 ///
-/// `VecEnv(task, num_envs=100, seed=0, threads=0, mode="train", auto_reset=True)`: `task` is
-/// a built-in task name (those of `slung_tasks::BUILTIN_NAMES`; an unknown name's error lists
-/// them) or the path of a task `.toml` file; `threads=0` uses all cores (results do not depend
+/// `VecEnv(task, num_envs=100, seed=0, threads=0, mode="train", auto_reset=True, overrides=())`:
+/// `task` is a built-in task name (those of `slung_tasks::BUILTIN_NAMES`; an unknown name's
+/// error lists them) or the path of a task `.toml` file (which may `extends` another);
+/// `overrides` are `"key.path=value"` strings applied to it in order, as `slung eval --set`
+/// does (e.g. `"sim.substeps=8"`); `threads=0` uses all cores (results do not depend
 /// on it); `mode` is `"train"` or `"eval"` (the task's two start distributions); with
 /// `auto_reset=False` finished envs freeze until `reset()`.
 ///
@@ -62,7 +64,7 @@ impl PyVecEnv {
 #[pymethods]
 impl PyVecEnv {
     #[new]
-    #[pyo3(signature = (task, num_envs = 100, seed = 0, threads = 0, mode = "train", auto_reset = true))]
+    #[pyo3(signature = (task, num_envs = 100, seed = 0, threads = 0, mode = "train", auto_reset = true, overrides = Vec::new()))]
     fn new(
         py: Python<'_>,
         task: &str,
@@ -71,6 +73,7 @@ impl PyVecEnv {
         threads: usize,
         mode: &str,
         auto_reset: bool,
+        overrides: Vec<String>,
     ) -> PyResult<Self> {
         let (reset_mode, mode) = match mode {
             "train" => (ResetMode::Train, "train"),
@@ -84,7 +87,7 @@ impl PyVecEnv {
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }
-        let task = load_task(task)?;
+        let task = load_task(task, &overrides)?;
         let num_obs = task.obs_dim();
         let num_actions = task.act_dim();
         let max_episode_length = task.max_episode_steps() as usize;

@@ -2,7 +2,7 @@
 //! gathered over them between two [`crate::VecEnv::take_log`] calls.
 
 use slung_tasks::terms::CrashKind;
-use slung_tasks::{EpisodeState, Task, Termination};
+use slung_tasks::{EpisodeState, Task, TermSums, Termination};
 
 /// Summary of a finished episode.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -16,7 +16,7 @@ pub struct Finished {
     /// True when it hit the time limit.
     pub truncated: bool,
     /// Unweighted shaped reward terms, summed over the episode (names: `Task::term_names`).
-    pub term_sums: [f64; 8],
+    pub term_sums: TermSums,
     /// The episode's final bookkeeping (race: gates, laps, lap times, …).
     pub episode: EpisodeState,
 }
@@ -33,7 +33,7 @@ impl Finished {
             steps: ep.steps,
             termination,
             truncated,
-            term_sums: ep.term_sums,
+            term_sums: ep.terms,
             episode: *ep,
         }
     }
@@ -51,7 +51,7 @@ pub(crate) struct EpisodeLog {
     invalid: u64,
     timeouts: u64,
     /// Per term, the sum over episodes of the term's mean per step.
-    terms: [f64; 8],
+    terms: [f64; TermSums::MAX],
     env_steps: u64,
     gates: f64,
     laps: f64,
@@ -81,11 +81,11 @@ impl EpisodeLog {
                 Some(Termination::InvalidAction) => self.invalid += 1,
                 None => {}
             }
-            for k in 0..8 {
+            for k in 0..TermSums::MAX {
                 self.terms[k] += f.term_sums[k] / f64::from(f.steps.max(1));
             }
-            self.gates += f64::from(f.episode.gates_passed);
-            self.laps += f64::from(f.episode.laps);
+            self.gates += f64::from(f.episode.race.gates_passed);
+            self.laps += f64::from(f.episode.race.laps);
         }
     }
 

@@ -55,10 +55,10 @@ impl VecEnv {
             )));
         }
         let gates = self.task.track().map_or(0, |t| t.len());
-        if gates > 0 && snap.episode.next_gate as usize >= gates {
+        if gates > 0 && snap.episode.race.next_gate as usize >= gates {
             return Err(EnvError::Snapshot(format!(
                 "next gate {} is not a gate of the track ({gates} gates)",
-                snap.episode.next_gate
+                snap.episode.race.next_gate
             )));
         }
         let od = self.task.obs_dim();

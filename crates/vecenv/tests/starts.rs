@@ -125,7 +125,7 @@ fn curriculum_rises_and_distributed_init_restarts_mid_track() {
             .collect();
         e.step(&act).unwrap();
         for i in 0..50 {
-            if e.episode_lengths()[i] == 0 && !e.episode(i).from_start {
+            if e.episode_lengths()[i] == 0 && !e.episode(i).race.from_start {
                 mid_track += 1;
             }
         }
@@ -179,7 +179,7 @@ fn demo_starts_are_validated_and_used_by_training_resets() {
             if race.finished(i).is_some() {
                 restarts += 1;
                 let ep = race.episode(i);
-                assert!(!ep.from_start && ep.next_gate == 5);
+                assert!(!ep.race.from_start && ep.race.next_gate == 5);
             }
         }
     }
@@ -200,7 +200,7 @@ fn demo_starts_are_validated_and_used_by_training_resets() {
         for i in 0..4 {
             if eval.finished(i).is_some() && eval.is_active(i) {
                 eval_restarts += 1;
-                assert!(eval.episode(i).from_start && eval.episode(i).next_gate == 0);
+                assert!(eval.episode(i).race.from_start && eval.episode(i).race.next_gate == 0);
             }
         }
     }
@@ -222,7 +222,7 @@ fn distributed_init_restarts_in_the_latest_crash_segment_from_saved_states() {
     // fall in several segments.
     for i in 0..n {
         let mut snap = e.snapshot(i).unwrap();
-        snap.episode.next_gate = (i % gates) as u32;
+        snap.episode.race.next_gate = (i % gates) as u32;
         e.restore(i, &snap).unwrap();
     }
     let mut restart_segments = std::collections::BTreeSet::new();
@@ -242,18 +242,18 @@ fn distributed_init_restarts_in_the_latest_crash_segment_from_saved_states() {
                 let ep = e.episode(i);
                 if ep.steps > 0 && ep.steps % every == 0 {
                     let s = e.state(i);
-                    saved[ep.next_gate as usize].push([s[0], s[1], s[2]]);
+                    saved[ep.race.next_gate as usize].push([s[0], s[1], s[2]]);
                 }
                 continue;
             };
             let crashed = matches!(f.termination, Some(Termination::Crash(_)));
             let ep = e.episode(i);
-            if ep.from_start {
+            if ep.race.from_start {
                 from_start += 1;
             } else {
                 mid_track += 1;
                 let seg = seg_before.expect("a mid-track restart before any crash");
-                assert_eq!(ep.next_gate, seg);
+                assert_eq!(ep.race.next_gate, seg);
                 restart_segments.insert(seg);
                 let p = &e.state(i)[..3];
                 let near = saved[seg as usize][..saved_before[seg as usize]]
@@ -262,7 +262,7 @@ fn distributed_init_restarts_in_the_latest_crash_segment_from_saved_states() {
                 assert!(near, "restart at {p:?} is no saved state of segment {seg}");
             }
             if crashed {
-                crash_segment = Some(f.episode.next_gate);
+                crash_segment = Some(f.episode.race.next_gate);
             }
         }
     }
@@ -312,7 +312,7 @@ fn curriculum_level_follows_its_schedule_and_widens_the_starts() {
             for i in 0..32 {
                 if e.finished(i).is_some() {
                     restarts += 1;
-                    assert!(e.episode(i).from_start);
+                    assert!(e.episode(i).race.from_start);
                     let p = &e.state(i)[..3];
                     let d = (0..3).map(|k| (p[k] - start[k]).abs()).fold(0.0, f64::max);
                     let r = rc.start.position_m + level * rc.curriculum.position_m;
@@ -374,10 +374,10 @@ fn demo_start_fraction_is_the_share_of_training_restarts() {
             if half.finished(i).is_some() {
                 restarts += 1;
                 let ep = half.episode(i);
-                if ep.from_start {
-                    assert_eq!(ep.next_gate, 0);
+                if ep.race.from_start {
+                    assert_eq!(ep.race.next_gate, 0);
                 } else {
-                    assert_eq!(ep.next_gate, 5);
+                    assert_eq!(ep.race.next_gate, 5);
                     on_demo += 1;
                 }
             }

@@ -306,7 +306,7 @@ fn snapshots_that_do_not_fit_are_refused() {
     let err = a.restore(1, &bad).unwrap_err().to_string();
     assert!(err.contains("value 4") && err.contains("NaN"), "{err}");
     let mut bad = snap.clone();
-    bad.episode.next_gate = 7;
+    bad.episode.race.next_gate = 7;
     let err = a.restore(1, &bad).unwrap_err().to_string();
     assert!(err.contains("next gate 7"), "{err}");
     assert!(a.restore(0, &snap).is_ok());

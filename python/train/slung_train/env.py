@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,7 @@ class SlungVecEnv(VecEnv):
         seed: seed of the env's random draws.
         threads: Rust worker threads (0 = all cores).
         mode: ``"train"`` or ``"eval"``.
+        overrides: ``"key.path=value"`` task overrides applied after loading (``--set``).
         log_interval: put ``extras["log"]`` (the env statistics gathered since the previous
             one) into every ``log_interval``-th step; the trainer sets it to the rollout length
             so that each iteration logs one aggregate. 1 = every step.
@@ -66,10 +68,11 @@ class SlungVecEnv(VecEnv):
         threads: int = 0,
         mode: str = "train",
         log_interval: int = 1,
+        overrides: Sequence[str] = (),
     ) -> None:
         if log_interval < 1:
             raise ValueError(f"log_interval must be >= 1, got {log_interval}")
-        self.raw = slung.VecEnv(task, num_envs=num_envs, seed=seed, threads=threads, mode=mode)
+        self.raw = slung.VecEnv(task, num_envs=num_envs, seed=seed, threads=threads, mode=mode, overrides=list(overrides))
         self.num_envs = self.raw.num_envs
         self.num_obs = self.raw.num_obs
         self.num_actions = self.raw.num_actions

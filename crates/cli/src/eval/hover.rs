@@ -43,6 +43,8 @@ struct EvalOut {
     final_speed_mps: MeanMax,
     episode_return: Mean,
     policy: String,
+    /// The `--set` overrides applied to the policy's task, as given.
+    overrides: Vec<String>,
     seed: u64,
     episode_seconds: f64,
     per_episode: Vec<EpisodeOut>,
@@ -134,6 +136,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             mean: per_episode.iter().map(|e| e.episode_return).sum::<f64>() / n as f64,
         },
         policy: args.policy.display().to_string(),
+        overrides: args.set.clone(),
         seed: args.seed,
         episode_seconds: max_steps as f64 * dt,
         per_episode,

@@ -37,6 +37,10 @@ pub struct EvalArgs {
     /// Worker threads (0 = one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Override a field of the task for this eval, `KEY.PATH=VALUE` (TOML value), repeatable:
+    /// e.g. `--set sim.substeps=8` flies the policy with the physics integrated 4× finer.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
 }
 
 /// A mean over episodes.
@@ -124,8 +128,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
     }
     let policy = Policy::load(&args.policy)
         .with_context(|| format!("loading policy {}", args.policy.display()))?;
+    let overrides = args
+        .set
+        .iter()
+        .map(|s| slung_tasks::Override::parse(s))
+        .collect::<Result<Vec<_>, _>>()?;
     let task = match &args.task {
-        Some(t) => Task::resolve(t)?,
+        Some(t) => slung_tasks::resolve_task(t, &overrides)?,
         None => {
             let text = policy.metadata().get("slung.task").ok_or_else(|| {
                 anyhow!(
@@ -133,7 +142,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
                     args.policy.display()
                 )
             })?;
-            Task::from_toml_str(text, &format!("{} metadata", args.policy.display()))?
+            let label = format!("{} metadata", args.policy.display());
+            slung_tasks::registry::resolve_task_text(text, &label, &overrides)?
         }
     };
     policy

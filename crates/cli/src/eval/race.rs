@@ -91,6 +91,8 @@ struct RaceEvalOut {
     max_speed_mps: f64,
     episode_return: Mean,
     policy: String,
+    /// The `--set` overrides applied to the policy's task, as given.
+    overrides: Vec<String>,
     seed: u64,
     episode_seconds: f64,
     per_episode: Vec<RaceEpisodeOut>,
@@ -113,9 +115,9 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let mut episodes: Vec<Option<RaceEpisodeOut>> = vec![None; n];
     drive(&mut env, policy, max_steps, |_, e, env| {
         let ep = *env.episode(e);
-        if ep.flying_laps > seen_flying[e] {
-            lap_times[e].push(ep.last_flying_lap);
-            seen_flying[e] = ep.flying_laps;
+        if ep.race.flying_laps > seen_flying[e] {
+            lap_times[e].push(ep.race.last_flying_lap);
+            seen_flying[e] = ep.race.flying_laps;
         }
         if let Some(f) = env.finished(e).copied() {
             let EndInfo {
@@ -126,18 +128,22 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             } = EndInfo::of(f.termination);
             episodes[e] = Some(RaceEpisodeOut {
                 episode: e,
-                laps: ep.laps,
-                first_lap_s: ep.first_lap_time.is_finite().then_some(ep.first_lap_time),
+                laps: ep.race.laps,
+                first_lap_s: ep
+                    .race
+                    .first_lap_time
+                    .is_finite()
+                    .then_some(ep.race.first_lap_time),
                 lap_times_s: lap_times[e].clone(),
-                gates_passed: ep.gates_passed,
+                gates_passed: ep.race.gates_passed,
                 crashed,
                 termination: what,
                 crash_position: pos,
                 impact_speed_mps: speed,
                 duration_s: f64::from(f.steps) * dt,
                 max_speed_mps: ep.max_speed,
-                quad_proximity_events: ep.proximity_events,
-                quad_gate_contacts: ep.quad_gate_contacts,
+                quad_proximity_events: ep.race.proximity_events,
+                quad_gate_contacts: ep.race.quad_gate_contacts,
                 episode_return: f.ret,
             });
         }
@@ -169,6 +175,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             mean: per.iter().map(|e| e.episode_return).sum::<f64>() / n as f64,
         },
         policy: args.policy.display().to_string(),
+        overrides: args.set.clone(),
         seed: args.seed,
         episode_seconds: max_steps as f64 * dt,
         per_episode: per,

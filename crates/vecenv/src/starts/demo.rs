@@ -65,8 +65,11 @@ impl DemoStarts {
     }
 
     /// The starts and fraction as a `ResetContext` carries them.
-    pub fn context(&self) -> (&[DemoStart], f64) {
-        (&self.starts, self.fraction)
+    pub fn context(&self) -> slung_tasks::DemoStarts<'_> {
+        slung_tasks::DemoStarts {
+            starts: &self.starts,
+            fraction: self.fraction,
+        }
     }
 
     /// Number of starts (≥ 1).

@@ -1,6 +1,6 @@
 //! Distributed initialization: training restarts from states saved along the track.
 
-use slung_tasks::{Task, Termination};
+use slung_tasks::{SavedStates, Task, Termination};
 
 use crate::buffers::Buffers;
 
@@ -49,13 +49,13 @@ impl SegmentPool {
             match &b.finished[e] {
                 Some(f) => {
                     if matches!(f.termination, Some(Termination::Crash(_))) {
-                        self.crash_segment = Some(f.episode.next_gate);
+                        self.crash_segment = Some(f.episode.race.next_gate);
                     }
                 }
                 None => {
                     let ep = &b.episodes[e];
                     if b.active[e] && ep.steps > 0 && ep.steps % self.every == 0 {
-                        self.push(ep.next_gate as usize, b.state(e));
+                        self.push(ep.race.next_gate as usize, b.state(e));
                     }
                 }
             }
@@ -75,9 +75,12 @@ impl SegmentPool {
     }
 
     /// The saved states of the latest crash's segment and that segment, once it has any.
-    pub fn saved(&self) -> Option<(&[f64], u32)> {
+    pub fn saved(&self) -> Option<SavedStates<'_>> {
         let seg = self.crash_segment?;
         let buf = &self.states[seg as usize];
-        (!buf.is_empty()).then_some((buf.as_slice(), seg))
+        (!buf.is_empty()).then_some(SavedStates {
+            states: buf.as_slice(),
+            segment: seg,
+        })
     }
 }

@@ -41,6 +41,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         description="Train a slung task with rsl-rl PPO on the Rust vectorized env.",
     )
     p.add_argument("--task", default=None, help="builtin task name or task .toml (default hover1, or the checkpoint's task on --resume/--init-from)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field of the task, e.g. --set sim.substeps=4 (TOML value; repeatable; the resolved task is what the checkpoints and the export carry)")
     p.add_argument("--iterations", type=int, default=300, help="PPO iterations to run (more, on --resume)")
     p.add_argument("--envs", type=int, default=100, help="parallel envs")
     p.add_argument("--seed", type=int, default=0)

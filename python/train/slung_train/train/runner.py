@@ -261,7 +261,7 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)
 
-    env = SlungVecEnv(task, num_envs=args.envs, seed=args.seed, threads=args.threads, log_interval=args.steps_per_env)
+    env = SlungVecEnv(task, num_envs=args.envs, seed=args.seed, threads=args.threads, log_interval=args.steps_per_env, overrides=args.overrides)
     if args.demo:
         set_demo_starts(env, args)
     start.fit_env(env, task, out)
