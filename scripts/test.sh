@@ -12,7 +12,10 @@ echo "== cargo test (the workspace's default members: all crates but crates/pyth
 cargo test --release
 echo "== python: venv + slung module"
 venv="$("$here/scripts/build-python.sh" | tail -n 1)"
-cargo build --release -p slung-cli
+# `cargo test` built the `slung` binary for the CLI's integration tests, with the feature set of
+# the test build; building it again with `-p slung-cli` would resolve other features and
+# compile tract a second time.
 export SLUNG_BIN="$CARGO_TARGET_DIR/release/slung"
+[[ -x "$SLUNG_BIN" ]] || cargo build --release --bin slung
 echo "== pytest"
 PYTHONPATH="$here/python/train${PYTHONPATH:+:$PYTHONPATH}" "$venv/bin/python" -m pytest -q python/tests

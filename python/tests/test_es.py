@@ -15,7 +15,7 @@ pytest.importorskip("onnx")
 from slung_train import es, mppi  # noqa: E402
 
 # The PPO race3 policy shipped before the ES stage (72 observations), with the critic of
-# policies/checkpoints/race3an-03_model_400.pt fitted to it.
+# the critic run race3an-03 (scripts/train-policies.sh race3) fitted to it.
 RACE3 = str(REPO / "policies" / "checkpoints" / "race3n-b_31900.onnx")
 
 

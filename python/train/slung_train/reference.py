@@ -1,7 +1,7 @@
 """Writes a race task with a reference line: the point-mass line of `slung_train.pointmass --json`.
 
-    python -m slung_train.reference docs/results/pointmass_race3_demo.json configs/race3_cont2.toml \\
-        --weight 0.05 --tube 0.3 --out configs/race3_ref.toml
+    python -m slung_train.reference experiments/results/pointmass_race3_demo.json policies/recipes/race3/cont2.toml \\
+        --weight 0.05 --tube 0.3 --out experiments/configs/race3_ref.toml
 
 The output is the base task TOML with a `[task.race.reference]` table appended: every control
 step of the task then costs `weight` per metre that the payload is farther than `tube` [m] from

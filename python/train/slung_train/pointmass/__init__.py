@@ -27,8 +27,8 @@ time is an upper bound on the optimum of the discretised problem (a local optimu
 not convex in the durations).
 
     python -m slung_train.pointmass race1 --json out.json
-    python -m slung_train.pointmass configs/race3_opening.toml --through centre
-    python -m slung_train.pointmass race1 --compare docs/results/flight_race1.json
+    python -m slung_train.pointmass policies/recipes/race3/opening.toml --through centre
+    python -m slung_train.pointmass race1 --compare experiments/results/flight_race1.json
 
 Modules: `problem` (the track as tensors), `solver` (the lap's optimisation), `demo` (training
 starts from a solved line), `report` (a flight against the line), `cli` (the command line).
