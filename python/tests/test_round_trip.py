@@ -185,11 +185,14 @@ def test_init_from_warm_starts_another_task(run, tmp_path):
     count and optimizer start fresh, the task is the new one."""
     ckpt = run["out"] / "model_1.pt"
     repo = Path(__file__).resolve().parents[2]
-    task = repo / "configs" / "hover1_precise.toml"
+    task = repo / "policies" / "recipes" / "hover1" / "precise.toml"  # an overlay of hover1
     out = tmp_path / "warm"
     summary = slung_train.main(["--init-from", str(ckpt), "--task", str(task), "--iterations", "1", "--out", str(out),
-                                "--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export"])
+                                "--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export",
+                                "--set", "sim.substeps=4"])
     assert summary["first_iteration"] == 0 and summary["total_iterations"] == 1
+    # --set is applied to the resolved task, which the run directory and the checkpoint carry.
+    assert "substeps = 4" in (out / "task.toml").read_text()
     saved = torch.load(out / "model_0.pt", weights_only=False)
     before = torch.load(ckpt, weights_only=False)
     assert int(saved["actor_state_dict"]["obs_normalizer.count"]) > int(before["actor_state_dict"]["obs_normalizer.count"])

@@ -340,7 +340,7 @@ def test_snapshot_training_flag_selects_the_training_margin():
     training gate margin: its progress, measured to the shrunk opening, differs from the eval's."""
     from conftest import REPO
 
-    margin = str(REPO / "configs" / "race3_cont2_m10.toml")
+    margin = str(REPO / "policies" / "recipes" / "race3" / "cont2.toml")
     ev = slung.VecEnv(margin, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
     snap = ev.snapshot(0)
     assert snap.training is False and snap.with_training(True).training is True
@@ -352,3 +352,18 @@ def test_snapshot_training_flag_selects_the_training_margin():
     env.step(np.zeros((2, env.num_actions), np.float32))
     r = env.rewards()
     assert r[0] != r[1]
+
+
+def test_overrides_set_fields_of_the_task_and_bad_ones_are_named():
+    """`overrides=["key.path=value"]` is `slung eval --set`: applied after loading (and after an
+    `extends` chain), carried in the resolved task_spec; unknown keys, the other kind's fields
+    and malformed overrides are refused by name."""
+    env = slung.VecEnv("race1", num_envs=1, overrides=["sim.substeps=8", "task.race.train_gate_margin_m=0.05"])
+    assert "substeps = 8" in env.task_spec and "train_gate_margin_m = 0.05" in env.task_spec
+    assert "substeps = 2" in slung.VecEnv("race1", num_envs=1).task_spec
+    with pytest.raises(ValueError, match="substepz"):
+        slung.VecEnv("race1", num_envs=1, overrides=["sim.substepz=8"])
+    with pytest.raises(ValueError, match="reward.attitude: means nothing for a race task"):
+        slung.VecEnv("race1", num_envs=1, overrides=["reward.attitude=1.0"])
+    with pytest.raises(ValueError, match="key.path=value"):
+        slung.VecEnv("race1", num_envs=1, overrides=["nonsense"])

@@ -44,7 +44,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use tract_onnx::model::ParseResult;
@@ -54,7 +54,6 @@ use tract_onnx::tract_hir::internal::DimLike;
 
 mod error;
 pub use error::PolicyError;
-
 
 /// How the model declares its batch (first) dimension.
 #[derive(Debug, Clone, PartialEq, Eq)]

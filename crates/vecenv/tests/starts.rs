@@ -7,23 +7,8 @@ use slung_tasks::race::DemoStart;
 use slung_tasks::{builtin_toml, ResetMode, Rng, Task, Termination};
 use slung_vecenv::{VecEnv, VecEnvConfig};
 
-fn env(task: &str, n: usize, seed: u64, threads: usize) -> VecEnv {
-    env_of(Task::builtin(task).unwrap(), n, seed, threads)
-}
-
-fn env_of(task: Task, n: usize, seed: u64, threads: usize) -> VecEnv {
-    VecEnv::new(
-        task,
-        VecEnvConfig {
-            num_envs: n,
-            seed,
-            threads,
-            mode: ResetMode::Train,
-            auto_reset: true,
-        },
-    )
-    .unwrap()
-}
+mod common;
+use common::{env, env_of};
 
 /// race1 with its TOML text edited by `(from, to)` replacements (each must match).
 fn race1_with(edits: &[(&str, &str)]) -> Task {

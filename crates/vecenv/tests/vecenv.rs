@@ -4,19 +4,8 @@
 use slung_tasks::{ResetMode, Rng, Task};
 use slung_vecenv::{VecEnv, VecEnvConfig};
 
-fn env(task: &str, n: usize, seed: u64, threads: usize) -> VecEnv {
-    VecEnv::new(
-        Task::builtin(task).unwrap(),
-        VecEnvConfig {
-            num_envs: n,
-            seed,
-            threads,
-            mode: ResetMode::Train,
-            auto_reset: true,
-        },
-    )
-    .unwrap()
-}
+mod common;
+use common::env;
 
 fn random_actions(rng: &mut Rng, len: usize) -> Vec<f32> {
     (0..len).map(|_| rng.uniform(-1.0, 1.0) as f32).collect()

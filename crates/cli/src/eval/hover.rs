@@ -6,7 +6,7 @@ use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
 use super::stats::{min_mean_max, Spread};
-use super::{drive, eval_env, fmt_opt, EndInfo, EvalArgs, Mean};
+use super::{drive, ended, eval_env, fmt_opt, EndInfo, EvalArgs, Mean};
 
 /// A hover figure over the episodes that have it (those that ran to the time limit).
 #[derive(Debug, Serialize)]
@@ -113,10 +113,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             });
         }
     })?;
-    let per_episode: Vec<EpisodeOut> = episodes
-        .into_iter()
-        .map(|e| e.expect("every eval episode ends at the time limit"))
-        .collect();
+    let per_episode = ended(episodes);
     let crashes = per_episode.iter().filter(|e| e.crashed).count();
     let errs: Vec<f64> = per_episode
         .iter()

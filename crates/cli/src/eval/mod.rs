@@ -117,6 +117,14 @@ fn eval_env(task: Task, args: &EvalArgs) -> Result<VecEnv> {
     )?)
 }
 
+/// The per-episode outputs, once every episode has ended (eval envs run to the time limit).
+fn ended<T>(episodes: Vec<Option<T>>) -> Vec<T> {
+    episodes
+        .into_iter()
+        .map(|e| e.expect("every eval episode ends at the time limit"))
+        .collect()
+}
+
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".to_string(), |x| format!("{x:.digits$}"))
 }

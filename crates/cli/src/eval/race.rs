@@ -6,7 +6,7 @@ use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
 use super::stats::{min_mean_max, Spread};
-use super::{drive, eval_env, fmt_opt, EndInfo, EvalArgs, Mean};
+use super::{drive, ended, eval_env, fmt_opt, EndInfo, EvalArgs, Mean};
 
 /// A lap-time figure [s] over the laps that have it (first laps: the episodes that completed
 /// one; flying laps: every flying lap of every episode).
@@ -148,10 +148,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             });
         }
     })?;
-    let per: Vec<RaceEpisodeOut> = episodes
-        .into_iter()
-        .map(|e| e.expect("every eval episode ends at the time limit"))
-        .collect();
+    let per = ended(episodes);
     let flying: Vec<f64> = per
         .iter()
         .flat_map(|e| e.lap_times_s.iter().copied())
