@@ -1,5 +1,12 @@
 """Probe: how far does the payload path of a recorded race lap move when the same actions are
-replayed open loop with the integration step refined? (issue 23; a first look)."""
+replayed open loop with the integration step refined? (issue 23; a first look.)
+
+    PYTHONPATH=python/train ~/.cache/slung/venv/bin/python experiments/scripts/convergence_probe.py policies/race3.onnx 6.0
+
+Flies the policy for SECONDS (default 7) in one eval env (seed 0) at the task's own substeps,
+records its actions, replays them open loop at 1, 2, 4, … 64 times the substeps, and prints the
+largest distance of each payload path from the finest one and from the one 4× finer.
+"""
 import re, sys
 import numpy as np
 import slung
@@ -10,9 +17,9 @@ seconds = float(sys.argv[2]) if len(sys.argv) > 2 else 7.0
 base = int(re.search(r"substeps = (\d+)", pol.task_spec).group(1))
 
 def env_for(substeps):
-    spec = re.sub(r"substeps = \d+", f"substeps = {substeps}", pol.task_spec)
-    with task_file(spec) as f:
-        return slung.VecEnv(f, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
+    with task_file(pol.task_spec) as f:
+        return slung.VecEnv(f, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False,
+                            overrides=[f"sim.substeps={substeps}"])
 
 env = env_for(base)
 steps = int(round(seconds / env.control_dt))
@@ -27,7 +34,7 @@ for t in range(steps):
 print(f"recorded {len(acts)} steps at substeps {base}; laps {env.snapshot(0).laps}, first lap {env.snapshot(0).first_lap_time:.3f}")
 paths = {}
 for k in [1, 2, 4, 8, 16, 32, 64]:
-    e = env_for(base * k if k >= 1 else base)
+    e = env_for(base * k)
     p = []
     for a in acts:
         e.step(a)
