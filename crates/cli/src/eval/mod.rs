@@ -25,7 +25,8 @@ pub struct EvalArgs {
     /// Number of episodes (run side by side).
     #[arg(long, default_value_t = 20)]
     episodes: usize,
-    /// Seed of the eval start states.
+    /// Seed of the eval start states. Seeds 1000–1999 are the validation seeds: the only ones
+    /// that checkpoint selection, ES scoring or any tuning may fly; report on other seeds.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Write the summary as JSON here.
