@@ -97,31 +97,31 @@ fn load(text: &str) -> Result<Loaded> {
         .to_state(&model)
         .map_err(|e| anyhow!("state: {e}"))?;
     let n = model.n();
-    let (mode, thrust, vecs, names) = match &sc.input {
+    let (mode, thrust, vecs, [thrust_field, vecs_field]) = match &sc.input {
         InputSpec::Wrench { thrust, moment } => (
             slung_dynamics::InputMode::Wrench,
             thrust,
             moment,
-            ("input.wrench.thrust", "input.wrench.moment"),
+            ["input.wrench.thrust", "input.wrench.moment"],
         ),
         InputSpec::Rates { thrust, body_rates } => (
             slung_dynamics::InputMode::Rates,
             thrust,
             body_rates,
-            ("input.rates.thrust", "input.rates.body_rates"),
+            ["input.rates.thrust", "input.rates.body_rates"],
         ),
     };
     if thrust.len() != n {
         bail!(
             "scenario field `{}`: expected {n} values (one per quad), got {}",
-            names.0,
+            thrust_field,
             thrust.len()
         );
     }
     if vecs.len() != n {
         bail!(
             "scenario field `{}`: expected {n} vectors (one per quad), got {}",
-            names.1,
+            vecs_field,
             vecs.len()
         );
     }

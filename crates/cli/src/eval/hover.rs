@@ -53,8 +53,8 @@ struct EvalOut {
 fn mean_max(v: &[f64]) -> MeanMax {
     let s = min_mean_max(v);
     MeanMax {
-        mean: s.map(|s| s.1),
-        max: s.map(|s| s.2),
+        mean: s.map(|s| s.mean),
+        max: s.map(|s| s.max),
         spread: Spread::of(v),
     }
 }

@@ -21,8 +21,8 @@ struct BestMean {
 fn best_mean(v: &[f64]) -> BestMean {
     let s = min_mean_max(v);
     BestMean {
-        best: s.map(|s| s.0),
-        mean: s.map(|s| s.1),
+        best: s.map(|s| s.min),
+        mean: s.map(|s| s.mean),
         spread: Spread::of(v),
     }
 }

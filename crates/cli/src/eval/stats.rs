@@ -3,14 +3,27 @@
 
 use serde::Serialize;
 
-/// (min, mean, max) of a non-empty slice.
-pub(super) fn min_mean_max(v: &[f64]) -> Option<(f64, f64, f64)> {
+/// The smallest, mean and largest value of a figure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Extremes {
+    /// Smallest value.
+    pub(super) min: f64,
+    /// Arithmetic mean.
+    pub(super) mean: f64,
+    /// Largest value.
+    pub(super) max: f64,
+}
+
+/// The [`Extremes`] of a non-empty slice; `None` for an empty one.
+pub(super) fn min_mean_max(v: &[f64]) -> Option<Extremes> {
     if v.is_empty() {
         return None;
     }
-    let min = v.iter().copied().fold(f64::INFINITY, f64::min);
-    let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    Some((min, v.iter().sum::<f64>() / v.len() as f64, max))
+    Some(Extremes {
+        min: v.iter().copied().fold(f64::INFINITY, f64::min),
+        mean: v.iter().sum::<f64>() / v.len() as f64,
+        max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    })
 }
 
 /// The `q`-quantile (`q` in [0, 1]) of a sorted, non-empty slice, interpolated linearly between
@@ -79,7 +92,8 @@ mod tests {
 
     #[test]
     fn extremes_and_mean() {
-        assert_eq!(min_mean_max(&[2.0, 4.0, 0.0]), Some((0.0, 2.0, 4.0)));
+        let e = min_mean_max(&[2.0, 4.0, 0.0]).unwrap();
+        assert_eq!((e.min, e.mean, e.max), (0.0, 2.0, 4.0));
         assert_eq!(min_mean_max(&[]), None);
     }
 }
