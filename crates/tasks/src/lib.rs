@@ -32,6 +32,7 @@
 #![forbid(unsafe_code)]
 
 pub mod arena;
+mod builtins;
 pub mod config;
 pub mod episode;
 mod error;

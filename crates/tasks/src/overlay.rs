@@ -25,7 +25,7 @@
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use crate::registry::{builtin_toml, Source, BUILTIN_NAMES};
+use crate::builtins::{builtin_toml, Source, BUILTIN_NAMES};
 use crate::TaskError;
 
 /// Merges `overlay` into `base`: tables key by key (recursively), everything else (values,
