@@ -6,7 +6,7 @@ use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
 use super::stats::{min_mean_max, Spread};
-use super::{drive, ended, eval_env, fmt_opt, EndInfo, EvalArgs, Mean};
+use super::{drive, ended, eval_env, fmt_opt, write_summary, EndInfo, EvalArgs, Mean, RunInfo};
 
 /// A hover figure over the episodes that have it (those that ran to the time limit).
 #[derive(Debug, Serialize)]
@@ -42,11 +42,8 @@ struct EvalOut {
     final_position_error_m: MeanMax,
     final_speed_mps: MeanMax,
     episode_return: Mean,
-    policy: String,
-    /// The `--set` overrides applied to the policy's task, as given.
-    overrides: Vec<String>,
-    seed: u64,
-    episode_seconds: f64,
+    #[serde(flatten)]
+    run: RunInfo,
     per_episode: Vec<EpisodeOut>,
 }
 
@@ -129,18 +126,13 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         crashes,
         final_position_error_m: mean_max(&errs),
         final_speed_mps: mean_max(&speeds),
-        episode_return: Mean {
-            mean: per_episode.iter().map(|e| e.episode_return).sum::<f64>() / n as f64,
-        },
-        policy: args.policy.display().to_string(),
-        overrides: args.set.clone(),
-        seed: args.seed,
-        episode_seconds: max_steps as f64 * dt,
+        episode_return: Mean::over(per_episode.iter().map(|e| e.episode_return), n),
+        run: RunInfo::new(args, max_steps, dt),
         per_episode,
     };
     println!(
         "policy {}  task {} (n = {})  {} episodes of {:.1} s  seed {}",
-        out.policy, out.task, n_quads, n, out.episode_seconds, out.seed
+        out.run.policy, out.task, n_quads, n, out.run.episode_seconds, out.run.seed
     );
     println!(
         "{:>7} {:>10} {:>10} {:>16} {:>18} {:>10}",
@@ -175,8 +167,5 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         "(final values are averaged over the last {:.1} s of each episode that did not end early)",
         window as f64 * dt
     );
-    if let Some(p) = &args.json {
-        crate::write_atomic(p, serde_json::to_string_pretty(&out)?.as_bytes())?;
-    }
-    Ok(())
+    write_summary(args, &out)
 }

@@ -50,6 +50,44 @@ struct Mean {
     mean: f64,
 }
 
+impl Mean {
+    /// The mean of `v` over `n` episodes.
+    fn over(v: impl Iterator<Item = f64>, n: usize) -> Self {
+        Self {
+            mean: v.sum::<f64>() / n as f64,
+        }
+    }
+}
+
+/// What every summary says of the run itself (in the JSON after the figures).
+#[derive(Debug, Serialize)]
+struct RunInfo {
+    policy: String,
+    /// The `--set` overrides applied to the policy's task, as given.
+    overrides: Vec<String>,
+    seed: u64,
+    episode_seconds: f64,
+}
+
+impl RunInfo {
+    fn new(args: &EvalArgs, max_steps: usize, dt: f64) -> Self {
+        Self {
+            policy: args.policy.display().to_string(),
+            overrides: args.set.clone(),
+            seed: args.seed,
+            episode_seconds: max_steps as f64 * dt,
+        }
+    }
+}
+
+/// Writes a summary as pretty JSON to `--json`, when given (atomically).
+fn write_summary(args: &EvalArgs, out: &impl Serialize) -> Result<()> {
+    if let Some(p) = &args.json {
+        crate::write_atomic(p, serde_json::to_string_pretty(out)?.as_bytes())?;
+    }
+    Ok(())
+}
+
 /// How an episode ended, for reports.
 struct EndInfo {
     crashed: bool,

@@ -6,7 +6,7 @@ use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
 use super::stats::{min_mean_max, Spread};
-use super::{drive, ended, eval_env, fmt_opt, EndInfo, EvalArgs, Mean};
+use super::{drive, ended, eval_env, fmt_opt, write_summary, EndInfo, EvalArgs, Mean, RunInfo};
 
 /// A lap-time figure [s] over the laps that have it (first laps: the episodes that completed
 /// one; flying laps: every flying lap of every episode).
@@ -90,11 +90,8 @@ struct RaceEvalOut {
     crashes_by_cause: ByCause,
     max_speed_mps: f64,
     episode_return: Mean,
-    policy: String,
-    /// The `--set` overrides applied to the policy's task, as given.
-    overrides: Vec<String>,
-    seed: u64,
-    episode_seconds: f64,
+    #[serde(flatten)]
+    run: RunInfo,
     per_episode: Vec<RaceEpisodeOut>,
 }
 
@@ -168,18 +165,13 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         clean_fraction: clean as f64 / n as f64,
         crashes_by_cause: ByCause::of(&per),
         max_speed_mps: per.iter().map(|e| e.max_speed_mps).fold(0.0, f64::max),
-        episode_return: Mean {
-            mean: per.iter().map(|e| e.episode_return).sum::<f64>() / n as f64,
-        },
-        policy: args.policy.display().to_string(),
-        overrides: args.set.clone(),
-        seed: args.seed,
-        episode_seconds: max_steps as f64 * dt,
+        episode_return: Mean::over(per.iter().map(|e| e.episode_return), n),
+        run: RunInfo::new(args, max_steps, dt),
         per_episode: per,
     };
     println!(
         "policy {}  task {} (track {}, n = {})  {} episodes of {:.1} s  seed {}",
-        out.policy, out.task, out.track, n_quads, n, out.episode_seconds, out.seed
+        out.run.policy, out.task, out.track, n_quads, n, out.run.episode_seconds, out.run.seed
     );
     println!(
         "{:>7} {:>5} {:>6} {:>11} {:>22} {:>9} {:>9} {:>6} {:>6}  laps (s)",
@@ -235,8 +227,5 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         );
     }
     println!("  max speed {:.1} m/s", out.max_speed_mps);
-    if let Some(p) = &args.json {
-        crate::write_atomic(p, serde_json::to_string_pretty(&out)?.as_bytes())?;
-    }
-    Ok(())
+    write_summary(args, &out)
 }
