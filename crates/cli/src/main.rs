@@ -25,7 +25,8 @@ enum Command {
     /// Benchmarks: `dynamics` (ns per evaluation / RK4 step) and `env` (vectorized env).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
-    /// Train a policy with rsl-rl PPO (drives python/train; installs its venv on first use).
+    /// Train a policy with rsl-rl PPO, or run a whole recipe with `--recipe NAME` (drives
+    /// python/train; installs its venv on first use).
     Train(train::TrainArgs),
     /// Run a policy on observations from a .npy file and write its actions as .npy.
     PolicyRun(policy_run::PolicyRunArgs),

@@ -1,6 +1,9 @@
 //! `slung train ARGS…`: installs the Python training stack on first use (venv under
 //! `~/.cache/slung/venv`), builds the `slung` Python module, and runs
 //! `python -m slung_train.train ARGS…` (see `python/README.md` for the arguments).
+//! `slung train --recipe NAME [--out DIR] [--export FILE]` runs a whole training recipe
+//! instead (`policies/recipes/README.md`): every stage, the selection on validation seeds and
+//! the export, resumable by running the same command again.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -10,7 +13,8 @@ use anyhow::{bail, Context, Result};
 /// Arguments of `slung train`: passed through to `python -m slung_train.train`.
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
-    /// Arguments for the training script, e.g. `--task hover3 --iterations 300 --export policies/x.onnx`.
+    /// Arguments for the training script, e.g. `--task hover3 --iterations 300 --export policies/x.onnx`,
+    /// or `--recipe hover1 --export policies/hover1.onnx` for a whole recipe.
     #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
     args: Vec<String>,
 }

@@ -144,7 +144,8 @@ fn non_finite_actions_terminate_and_time_limit_truncates() {
 /// The default integration step is accurate: over 5 s under a fixed action sequence, payload
 /// positions stay within 1 cm of the same run with a 10× finer step. The sequence is
 /// aggressive (the payload travels ~100 m, motors saturate); measured 0.01 mm (hover1) and
-/// 4.5 mm (hover3) at the default 2 substeps.
+/// 4.5 mm (hover3) at 2 substeps; the default is 4 (5 ms), where a 4× finer step moves a
+/// full-speed race lap by under 1 cm (docs/model.md, "Integration step").
 #[test]
 fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
     for name in ["hover1", "hover3", "race1", "race3"] {

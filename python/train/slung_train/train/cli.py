@@ -34,12 +34,16 @@ def parse_std(text: str) -> list[float]:
     return values
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    """The command line of `python -m slung_train.train`, parsed (not yet validated: `validate`)."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of `python -m slung_train.train`'s options (also read by `slung_train.recipe`,
+    which checks a recipe's options against it)."""
     p = argparse.ArgumentParser(
         prog="python -m slung_train.train",
         description="Train a slung task with rsl-rl PPO on the Rust vectorized env.",
     )
+    p.add_argument("--recipe", default=None, metavar="NAME|TOML",
+                   help="run a whole training recipe instead (first argument only: `--recipe NAME [--out DIR] [--export FILE]`; "
+                   "see python -m slung_train.recipe --help)")
     p.add_argument("--task", default=None, help="builtin task name or task .toml (default hover1, or the checkpoint's task on --resume/--init-from)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field of the task, e.g. --set sim.substeps=4 (TOML value; repeatable; the resolved task is what the checkpoints and the export carry)")
     p.add_argument("--iterations", type=int, default=300, help="PPO iterations to run (more, on --resume)")
@@ -152,7 +156,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--hidden", type=int, nargs="+", default=[128, 128], help="MLP hidden sizes (actor and critic)")
     p.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
     p.add_argument("--no-random-ep-len", action="store_true", help="do not randomize initial episode lengths")
-    return p.parse_args(argv)
+    return p
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """The command line of `python -m slung_train.train`, parsed (not yet validated: `validate`)."""
+    return build_parser().parse_args(argv)
 
 
 def validate(args: argparse.Namespace) -> None:
@@ -161,6 +170,8 @@ def validate(args: argparse.Namespace) -> None:
     `--lr` was given), `--lr` (1e-3), `--critic-warmup` (100 for an `.onnx` warm start, else 0)
     and `--critic-warmup-lr` (`--critic-lr`, else 1e-3). Checks that need the env or a loaded
     checkpoint (sizes, `--demo`) are made where those are loaded."""
+    if args.recipe is not None:
+        raise SystemExit("--recipe must be the first argument (python -m slung_train.train --recipe NAME [--out DIR] [--export FILE])")
     args.lr_given = args.lr is not None
     if args.lr is None:
         args.lr = 1e-3
@@ -215,6 +226,11 @@ def validate(args: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Runs training; returns the summary written to `train_summary.json`."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "--recipe":
+        # `slung train --recipe NAME [--out DIR] [--export FILE]`: a whole recipe (slung_train.recipe).
+        from slung_train import recipe
+
+        return {"exit": recipe.main(argv[1:])}
     args = parse_args(argv)
     validate(args)
     command = shlex.join(["python", "-m", "slung_train.train", *argv])

@@ -1,0 +1,184 @@
+"""The recipe runner's contracts (`slung_train.recipe`): a recipe run twice gives the same policy
+bit for bit; killed at any point and rerun, it ends with the same checkpoints and policy as an
+uninterrupted run, losing at most the segment it interrupted; selection flies validation seeds
+only; bad recipes are refused naming the field."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from conftest import REPO, slung_bin
+
+pytest.importorskip("slung", reason="the `slung` extension is not built")
+from slung_train import recipe as rc  # noqa: E402
+
+#: Three stages (scratch, resume with a first-segment-only option and an override, warm start),
+#: segments of 2 iterations; a few seconds of training in all.
+SHORT = """\
+description = "test: three short stages"
+budget_s = 120
+segment = 2
+[defaults]
+envs = 8
+steps-per-env = 8
+epochs = 1
+mini-batches = 2
+threads = 1
+hidden = [16, 16]
+[[stage]]
+name = "a"
+task = "hover1"
+iterations = 4
+[[stage]]
+name = "b"
+task = "hover1"
+from = "a"
+iterations = 3
+seed = 7
+options = { reset-std = "0.2", set = ["reward.position=2.0"] }
+[[stage]]
+name = "c"
+task = "hover1"
+from = "init:b"
+iterations = 2
+options = { max-std = 0.5 }
+[select]
+rule = "hover"
+episodes = 3
+seed = 1000
+stages = ["b", "c"]
+"""
+
+
+def _write(tmp: Path, text: str) -> Path:
+    path = tmp / "recipe.toml"
+    path.write_text(text)
+    return path
+
+
+def _cmd(recipe: Path, out: Path) -> list[str]:
+    return [sys.executable, "-m", "slung_train.recipe", str(recipe), "--out", str(out)]
+
+
+def _env() -> dict[str, str]:
+    return dict(os.environ, PYTHONPATH=str(REPO / "python" / "train"), SLUNG_BIN=str(slung_bin()), OMP_NUM_THREADS="1")
+
+
+def _run(recipe: Path, out: Path) -> None:
+    done = subprocess.run(_cmd(recipe, out), env=_env(), capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+
+
+def _fingerprint(out: Path) -> dict[str, object]:
+    """Every checkpoint's weights and optimizer state, and the exported policy's bytes."""
+    fp: dict[str, object] = {"policy": (out / "policy.onnx").read_bytes()}
+    for ck in sorted(out.glob("*/model_*.pt")):
+        saved = torch.load(ck, map_location="cpu", weights_only=False)
+        tensors = []
+        for key in ("actor_state_dict", "critic_state_dict"):
+            tensors += [(f"{key}.{k}", v.clone()) for k, v in saved[key].items()]
+        for i, st in saved["optimizer_state_dict"]["state"].items():
+            tensors += [(f"adam.{i}.{k}", v.clone()) for k, v in st.items() if torch.is_tensor(v)]
+        fp[str(ck.relative_to(out))] = tensors
+    return fp
+
+
+def _same(a: dict[str, object], b: dict[str, object]) -> None:
+    assert a["policy"] == b["policy"], "the exported policies differ"
+    _same_weights(a, b)
+
+
+def _same_weights(a: dict[str, object], b: dict[str, object]) -> None:
+    """The same checkpoints with the same tensors, bit for bit (the policy's bytes hold the
+    --out path of its command, so they are compared only within one directory: `_same`)."""
+    assert a.keys() == b.keys()
+    for name in a:
+        if name == "policy":
+            continue
+        for (ka, va), (kb, vb) in zip(a[name], b[name], strict=True):  # type: ignore[arg-type]
+            assert ka == kb and torch.equal(va, vb), f"{name}: {ka} differs"
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, object]]:
+    if not slung_bin().is_file():
+        pytest.skip(f"no slung binary at {slung_bin()}")
+    tmp = tmp_path_factory.mktemp("recipe")
+    recipe = _write(tmp, SHORT)
+    _run(recipe, tmp / "ref")
+    return recipe, _fingerprint(tmp / "ref")
+
+
+def test_plan_counts_iterations_on_across_resumed_stages(tmp_path: Path) -> None:
+    r = rc.load(str(_write(tmp_path, SHORT)))
+    p = rc.plan(r)
+    assert p.ends == {"a": [1, 3], "b": [5, 6], "c": [1]}  # b resumes a (4 → 6), c starts at 0
+    assert rc.candidates(r, p) == [("b", 5), ("b", 6), ("c", 1)]
+
+
+def test_same_command_twice_gives_the_same_policy(reference: tuple[Path, dict[str, object]], tmp_path: Path) -> None:
+    recipe, ref = reference
+    out = tmp_path / "run"
+    _run(recipe, out)
+    first = _fingerprint(out)
+    _run(recipe, out)  # rerunning a finished recipe changes nothing
+    assert _fingerprint(out)["policy"] == first["policy"]
+    shutil.rmtree(out)
+    _run(recipe, out)  # the same command from nothing: the same bytes (the ONNX records the command)
+    _same(first, _fingerprint(out))
+    _same_weights(ref, first)  # and the same weights as a run elsewhere
+
+
+@pytest.mark.parametrize("kill_when", ["a/segment_001.log", "b/segment_000.log", "c/segment_000.log", "select"])
+def test_killed_and_rerun_gives_the_uninterrupted_result(
+    reference: tuple[Path, dict[str, object]], tmp_path: Path, kill_when: str
+) -> None:
+    recipe, ref = reference
+    out = tmp_path / "run"
+    proc = subprocess.Popen(_cmd(recipe, out), env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.monotonic()
+    while not (out / kill_when).exists() and proc.poll() is None and time.monotonic() - t0 < 300:
+        time.sleep(0.005)
+    killed = proc.poll() is None
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert killed, f"the recipe ended before {kill_when} appeared"
+    _run(recipe, out)
+    _same_weights(ref, _fingerprint(out))
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("seed = 1000", "seed = 2"), "validation seed"),
+        (("iterations = 4", "iterations = 4\nfoo = 1"), "unknown field `foo`"),
+        (("max-std = 0.5", "out = 'x'"), "`out` is set by the recipe runner"),
+        (("max-std = 0.5", "anchor-coef = 0.3"), "`anchor-coef` cannot be used"),
+        (("max-std = 0.5", "no-such-flag = 1"), "`no-such-flag` is not an option"),
+        (('from = "init:b"', 'from = "z"'), "`from` must be scratch"),
+        (("segment = 2", "segment = 0"), "segment"),
+        (('rule = "hover"', 'rule = "best"'), "`rule` must be one of"),
+        (("epochs = 1", "epochs = 0"), "--epochs must be at least 1"),
+    ],
+)
+def test_bad_recipes_are_refused_by_name(tmp_path: Path, edit: tuple[str, str], message: str) -> None:
+    text = SHORT.replace(*edit)
+    assert text != SHORT
+    with pytest.raises(rc.RecipeError, match=re.escape(message)):
+        rc.load(str(_write(tmp_path, text)))
+
+
+def test_shipped_recipes_load() -> None:
+    for path in sorted((REPO / "policies" / "recipes").glob("*/recipe.toml")):
+        r = rc.load(str(path))
+        assert r.select.seed in rc.VALIDATION_SEEDS
