@@ -360,7 +360,7 @@ def test_overrides_set_fields_of_the_task_and_bad_ones_are_named():
     and malformed overrides are refused by name."""
     env = slung.VecEnv("race1", num_envs=1, overrides=["sim.substeps=8", "task.race.train_gate_margin_m=0.05"])
     assert "substeps = 8" in env.task_spec and "train_gate_margin_m = 0.05" in env.task_spec
-    assert "substeps = 2" in slung.VecEnv("race1", num_envs=1).task_spec
+    assert "substeps = 4" in slung.VecEnv("race1", num_envs=1).task_spec
     with pytest.raises(ValueError, match="substepz"):
         slung.VecEnv("race1", num_envs=1, overrides=["sim.substepz=8"])
     with pytest.raises(ValueError, match="reward.attitude: means nothing for a race task"):

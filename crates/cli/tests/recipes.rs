@@ -64,7 +64,8 @@ fn every_recipe_overlay_resolves() {
         }
         for f in std::fs::read_dir(&dir).unwrap() {
             let f = f.unwrap().path();
-            if f.extension().is_some_and(|e| e == "toml") {
+            // recipe.toml is a recipe (slung_train.recipe), not a task overlay.
+            if f.extension().is_some_and(|e| e == "toml") && !f.ends_with("recipe.toml") {
                 let cfg = resolve_task_config(f.to_str().unwrap(), &[]);
                 let task = cfg.and_then(slung_tasks::Task::new);
                 assert!(task.is_ok(), "{}: {}", f.display(), task.unwrap_err());

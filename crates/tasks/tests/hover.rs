@@ -86,8 +86,14 @@ fn reward_is_largest_at_rest_on_the_goal_and_crashes_are_penalized_by_impact_spe
     let hc = slung_tasks::config::HoverConfig {
         goal: [0.0, 0.0, 5.0],
     };
-    let terms = slung_tasks::hover::reward_terms(&hc, model, &state.view());
+    let terms = slung_tasks::hover::reward_terms(&hc, 0.1, model, &state.view());
     assert!(terms.iter().all(|t| (t - 1.0).abs() < 1e-12), "{terms:?}");
+    // The precision term is the position term on its own scale: 5 cm off on a 0.1 m scale is
+    // worth what 0.5 m off is on the position term's 1 m.
+    let off = State::hover(model, [0.05, 0.0, 5.0]);
+    let near = slung_tasks::hover::reward_terms(&hc, 0.1, model, &off.view());
+    assert!((near[5] - (-0.5f64).exp()).abs() < 1e-12, "{near:?}");
+    assert!((near[0] - (-0.05f64).exp()).abs() < 1e-12, "{near:?}");
     // A payload falling onto the ground.
     let mut s = State::hover(model, [0.0, 0.0, 0.02]).as_slice().to_vec();
     s[5] = -3.0;
@@ -206,7 +212,7 @@ fn default_step_is_within_one_centimetre_of_a_ten_times_finer_step() {
 #[test]
 fn bad_configs_are_refused_naming_the_field() {
     let base = slung_tasks::builtin_toml("hover1").unwrap();
-    let e = Task::from_toml_str(&base.replace("substeps = 2", "substeps = 0"), "t").unwrap_err();
+    let e = Task::from_toml_str(&base.replace("substeps = 4", "substeps = 0"), "t").unwrap_err();
     assert!(e.to_string().contains("sim.substeps"), "{e}");
     let e = Task::from_toml_str(
         &base.replace("goal = [0.0, 0.0, 5.0]", "goal = [0.0, 0.0, 50.0]"),

@@ -36,8 +36,10 @@ impl HoverConfig {
 }
 
 /// The hover terms of `[reward]`: each shaped term is `weight · exp(−‖x‖)` (seed §2.2.1); quad
-/// terms are averaged over quads so the scale does not grow with n. (The crash terms are
-/// shared: [`crate::config::CrashReward`].)
+/// terms are averaged over quads so the scale does not grow with n; `precision` is the position
+/// term again on the scale `precision_scale_m` (`exp(−‖x0 − goal‖ / scale)`, whose slope at the
+/// goal is 1/scale per metre), off by default. (The crash terms are shared:
+/// [`crate::config::CrashReward`].)
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HoverReward {
@@ -51,7 +53,25 @@ pub struct HoverReward {
     pub body_rate: f64,
     /// Quad velocities ‖v_i‖ [m/s]. Default 0.25.
     pub quad_velocity: f64,
+    /// Payload position error on the scale `precision_scale_m`. Default 0 (off; not written
+    /// in a resolved task while 0, so tasks without it read as before).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub precision: f64,
+    /// Length scale of the `precision` term [m]. Default 0.1 (not written while default).
+    #[serde(skip_serializing_if = "is_default_precision_scale")]
+    pub precision_scale_m: f64,
 }
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_default_precision_scale(v: &f64) -> bool {
+    *v == DEFAULT_PRECISION_SCALE_M
+}
+
+/// Default of [`HoverReward::precision_scale_m`] [m].
+pub const DEFAULT_PRECISION_SCALE_M: f64 = 0.1;
 
 impl Default for HoverReward {
     fn default() -> Self {
@@ -61,6 +81,8 @@ impl Default for HoverReward {
             attitude: 0.25,
             body_rate: 0.1,
             quad_velocity: 0.25,
+            precision: 0.0,
+            precision_scale_m: DEFAULT_PRECISION_SCALE_M,
         }
     }
 }
@@ -68,29 +90,39 @@ impl Default for HoverReward {
 impl HoverReward {
     /// Names of the keys of `[reward]` this struct reads (refused in other kinds of task), in
     /// the order of [`crate::hover::TERM_NAMES`].
-    pub const KEYS: [&'static str; 5] = [
+    pub const KEYS: [&'static str; 7] = [
         "position",
         "velocity",
         "attitude",
         "body_rate",
         "quad_velocity",
+        "precision",
+        "precision_scale_m",
     ];
 
     /// The weights in [`crate::hover::TERM_NAMES`] order.
-    pub fn weights(&self) -> [f64; 5] {
+    pub fn weights(&self) -> [f64; 6] {
         [
             self.position,
             self.velocity,
             self.attitude,
             self.body_rate,
             self.quad_velocity,
+            self.precision,
         ]
     }
 
-    /// Checks every weight finite and ≥ 0; errors name `{prefix}.field`.
+    /// Checks every weight finite and ≥ 0 and `precision_scale_m` finite and > 0; errors name
+    /// `{prefix}.field`.
     pub fn validate(&self, prefix: &str) -> Result<(), TaskError> {
         for (n, v) in Self::KEYS.iter().zip(self.weights()) {
             finite_nonneg(&format!("{prefix}.{n}"), v)?;
+        }
+        if !(self.precision_scale_m.is_finite() && self.precision_scale_m > 0.0) {
+            return Err(TaskError::invalid(
+                &format!("{prefix}.precision_scale_m"),
+                format!("must be finite and > 0, got {}", self.precision_scale_m),
+            ));
         }
         Ok(())
     }

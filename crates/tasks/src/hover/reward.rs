@@ -1,6 +1,7 @@
 //! The hover reward per control step: `w_pos exp(−‖x0 − goal‖) + w_vel exp(−‖v0‖) + w_att
 //! mean_i exp(−‖euler_i‖) + w_rate mean_i exp(−‖Ω_i‖) + w_qvel mean_i exp(−‖v_i‖)` (weights:
-//! [`HoverReward`]); a crash costs the shared crash penalty instead.
+//! [`HoverReward`]) `+ w_prec exp(−‖x0 − goal‖ / precision_scale_m)`; a crash costs the shared
+//! crash penalty instead.
 
 use glam::DVec3;
 use slung_dynamics::{Model, StateRef};
@@ -10,23 +11,32 @@ use crate::hover::{HoverConfig, HoverReward};
 use crate::terms;
 
 /// Names of the hover reward terms, in the order of [`reward_terms`].
-pub const TERM_NAMES: [&str; 5] = [
+pub const TERM_NAMES: [&str; 6] = [
     "position",
     "velocity",
     "attitude",
     "body_rate",
     "quad_velocity",
+    "precision",
 ];
 
-/// The shaped reward terms (unweighted), in [`TERM_NAMES`] order.
-pub fn reward_terms(cfg: &HoverConfig, model: &Model, s: &StateRef<'_>) -> [f64; 5] {
+/// The shaped reward terms (unweighted), in [`TERM_NAMES`] order; `precision_scale_m` [m] is
+/// the length scale of the last ([`HoverReward::precision_scale_m`]).
+pub fn reward_terms(
+    cfg: &HoverConfig,
+    precision_scale_m: f64,
+    model: &Model,
+    s: &StateRef<'_>,
+) -> [f64; 6] {
     let goal = DVec3::from_array(cfg.goal);
+    let error = s.payload_position() - goal;
     [
-        terms::exp_norm(s.payload_position() - goal),
+        terms::exp_norm(error),
         terms::exp_norm(s.payload_velocity()),
         terms::quad_attitude_reward(model, s),
         terms::quad_rate_reward(model, s),
         terms::quad_velocity_reward(model, s),
+        terms::exp_norm(error / precision_scale_m),
     ]
 }
 
@@ -38,7 +48,7 @@ pub fn reward(
     s: &StateRef<'_>,
     sums: &mut TermSums,
 ) -> f64 {
-    let t = reward_terms(cfg, model, s);
+    let t = reward_terms(cfg, weights.precision_scale_m, model, s);
     let w = weights.weights();
     for (k, v) in t.iter().enumerate() {
         sums.add(k, *v);
