@@ -10,6 +10,8 @@ use slung_dynamics::{derivative, presets, Input, Integrator, Scratch};
 use slung_tasks::{ResetMode, Rng};
 use slung_vecenv::{VecEnv, VecEnvConfig};
 
+use crate::progress::Progress;
+
 /// Benchmarks.
 #[derive(Debug, clap::Subcommand)]
 pub enum BenchCommand {
@@ -83,13 +85,16 @@ fn time_per_call(seconds: f64, mut f: impl FnMut()) -> f64 {
     best * 1e9
 }
 
-fn dynamics(args: DynArgs) -> Result<()> {
+fn dynamics(args: DynArgs, quiet: bool) -> Result<()> {
     let mut rows = Vec::new();
     println!(
         "{:>4} {:>14} {:>14} {:>16}",
         "n", "ns/eval", "evals/s", "ns/RK4 step"
     );
-    for n in [1usize, 3, 6, 12] {
+    let sizes = [1usize, 3, 6, 12];
+    let mut progress = Progress::new("bench dynamics", 2 * sizes.len() as u64, "figures", quiet);
+    for (k, n) in sizes.into_iter().enumerate() {
+        progress.set(2 * k as u64, || format!("n = {n}: derivative"));
         let (model, state, values) = presets::benchmark_case(n);
         let input = Input::rates(&values);
         let mut scratch = Scratch::new(&model);
@@ -104,6 +109,7 @@ fn dynamics(args: DynArgs) -> Result<()> {
             );
             black_box(&out);
         });
+        progress.set(2 * k as u64 + 1, || format!("n = {n}: RK4 step"));
         let mut s = state.clone();
         let rk4 = time_per_call(args.seconds, || {
             Integrator::Rk4.step(
@@ -114,7 +120,11 @@ fn dynamics(args: DynArgs) -> Result<()> {
                 &mut scratch,
             );
         });
-        println!("{n:>4} {eval:>14.1} {:>14.0} {rk4:>16.1}", 1e9 / eval);
+        progress.set(2 * k as u64 + 2, || format!("n = {n} done"));
+        progress.println(&format!(
+            "{n:>4} {eval:>14.1} {:>14.0} {rk4:>16.1}",
+            1e9 / eval
+        ));
         rows.push(DynRow {
             n,
             ns_per_eval: eval,
@@ -122,6 +132,7 @@ fn dynamics(args: DynArgs) -> Result<()> {
             ns_per_rk4_step: rk4,
         });
     }
+    progress.finish();
     println!(
         "(f64, one thread, rates input incl. controller and mixer; best batch of repeated runs)"
     );
@@ -143,7 +154,7 @@ struct EnvOut {
     wall_s: f64,
 }
 
-fn env(args: EnvArgs) -> Result<()> {
+fn env(args: EnvArgs, quiet: bool) -> Result<()> {
     if args.envs == 0 || args.threads == 0 {
         bail!("--envs and --threads must be ≥ 1");
     }
@@ -172,8 +183,13 @@ fn env(args: EnvArgs) -> Result<()> {
     }
     let mut steps = 0u64;
     let mut env_time = Duration::ZERO;
+    // Progress in tenths of a second of the measurement.
+    let tenths = (args.seconds * 10.0).ceil().max(1.0) as u64;
+    let mut progress = Progress::new("bench env", tenths, "tenths of a second", quiet);
     let start = Instant::now();
     while start.elapsed().as_secs_f64() < args.seconds {
+        let done = ((start.elapsed().as_secs_f64() * 10.0) as u64).min(tenths);
+        progress.set(done, || format!("{steps} steps"));
         for a in &mut actions {
             *a = rng.uniform(-1.0, 1.0) as f32;
         }
@@ -182,6 +198,8 @@ fn env(args: EnvArgs) -> Result<()> {
         env_time += t.elapsed();
         steps += 1;
     }
+    progress.set(tenths, || format!("{steps} steps"));
+    progress.finish();
     let secs = env_time.as_secs_f64();
     let env_steps_per_s = steps as f64 * args.envs as f64 / secs;
     let out = EnvOut {
@@ -205,9 +223,10 @@ fn env(args: EnvArgs) -> Result<()> {
 }
 
 /// Runs a benchmark.
-pub fn run(cmd: BenchCommand) -> Result<()> {
+/// Runs a benchmark; progress on stderr unless `quiet`.
+pub fn run(cmd: BenchCommand, quiet: bool) -> Result<()> {
     match cmd {
-        BenchCommand::Dynamics(a) => dynamics(a),
-        BenchCommand::Env(a) => env(a),
+        BenchCommand::Dynamics(a) => dynamics(a, quiet),
+        BenchCommand::Env(a) => env(a, quiet),
     }
 }

@@ -3,6 +3,7 @@
 mod bench;
 mod eval;
 mod policy_run;
+mod progress;
 mod sim;
 mod train;
 
@@ -12,6 +13,9 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "slung", version, about)]
 struct Cli {
+    /// No progress bars or progress lines on stderr (eval, bench); stdout is unchanged.
+    #[arg(long, short, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -36,8 +40,11 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Sim(a) => sim::run(a),
-        Command::Eval(a) => eval::run(a),
-        Command::Bench(b) => bench::run(b),
+        Command::Eval(mut a) => {
+            a.quiet = cli.quiet;
+            eval::run(a)
+        }
+        Command::Bench(b) => bench::run(b, cli.quiet),
         Command::Train(a) => train::run(a),
         Command::PolicyRun(a) => policy_run::run(a),
     };

@@ -5,8 +5,11 @@ use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
+use super::report::ReportInput;
 use super::stats::{min_mean_max, Spread};
-use super::{drive, ended, eval_env, fmt_opt, write_summary, EndInfo, EvalArgs, Mean, RunInfo};
+use super::{
+    drive, ended, eval_env, fmt_opt, write_report, write_summary, EndInfo, EvalArgs, Mean, RunInfo,
+};
 
 /// A hover figure over the episodes that have it (those that ran to the time limit).
 #[derive(Debug, Serialize)]
@@ -73,7 +76,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let mut speed_sum = vec![0.0; n];
     let mut window_steps = vec![0usize; n];
     let mut episodes: Vec<Option<EpisodeOut>> = vec![None; n];
-    drive(&mut env, policy, max_steps, |step, e, env| {
+    let recording = drive(&mut env, policy, max_steps, args, |step, e, env| {
         let fin = env.finished(e).copied();
         let terminated = fin.is_some_and(|f| f.termination.is_some());
         if !terminated && step + window >= max_steps {
@@ -167,5 +170,28 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         "(final values are averaged over the last {:.1} s of each episode that did not end early)",
         window as f64 * dt
     );
-    write_summary(args, &out)
+    let json = write_summary(args, &out)?;
+    let input = recording.as_ref().map(|recording| ReportInput {
+        summary_json: &json,
+        recording,
+        figure: out
+            .per_episode
+            .iter()
+            .map(|e| e.final_position_error_m)
+            .collect(),
+        fallback: out.per_episode.iter().map(|e| e.duration_s).collect(),
+        figure_name: "final error [m]",
+        labels: out.per_episode.iter().map(label).collect(),
+        laps: None,
+    });
+    write_report(args, input)
+}
+
+/// A short description of an episode, for the replay's episode list.
+fn label(e: &EpisodeOut) -> String {
+    match (&e.termination, e.final_position_error_m) {
+        (Some(w), _) => format!("episode {}: {w} at {:.2} s", e.episode, e.duration_s),
+        (None, Some(d)) => format!("episode {}: final error {d:.3} m", e.episode),
+        (None, None) => format!("episode {}", e.episode),
+    }
 }

@@ -1,20 +1,25 @@
-//! `slung eval --policy FILE [--episodes N] [--seed S] [--json OUT]`: runs N episodes of an
-//! exported policy in Rust (tract) on the eval start distribution and summarizes them.
+//! `slung eval --policy FILE [--episodes N] [--seed S] [--json OUT] [--report DIR]`: runs N
+//! episodes of an exported policy in Rust (tract) on the eval start distribution and
+//! summarizes them.
 //!
 //! `mod.rs` loads the policy and its task and drives the envs; [`hover`] and [`race`] turn the
-//! episodes into each kind's table and JSON summary (the JSON shapes are a contract).
+//! episodes into each kind's table and JSON summary (the JSON shapes are a contract);
+//! [`report`] records the flights and writes the figures, CSVs and the 3D replay.
 
 mod hover;
 mod race;
+mod report;
 mod stats;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
 use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task, Termination};
 use slung_vecenv::{VecEnv, VecEnvConfig};
+
+use crate::progress::Progress;
 
 /// Arguments of `slung eval`.
 #[derive(Debug, clap::Args)]
@@ -32,6 +37,13 @@ pub struct EvalArgs {
     /// Write the summary as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Write a report into this directory: summary.json (the --json object), index.html,
+    /// replay.html (3D, self-contained), figures (PNG + SVG) and trajectory.csv of the best and
+    /// the median episode in best/ and median/, race lap_times.*. DIR is created when missing;
+    /// when it exists, only the report's own files are written (replaced) and everything else
+    /// in it is left untouched. The eval flies the same with or without a report.
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
     /// Task override (built-in name or TOML) for a policy without `slung.task` metadata.
     #[arg(long)]
     task: Option<String>,
@@ -42,6 +54,9 @@ pub struct EvalArgs {
     /// e.g. `--set sim.substeps=8` flies the policy with the physics integrated 4× finer.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// No progress on stderr (set by the global `--quiet`).
+    #[arg(skip)]
+    pub quiet: bool,
 }
 
 /// A mean over episodes.
@@ -80,10 +95,24 @@ impl RunInfo {
     }
 }
 
-/// Writes a summary as pretty JSON to `--json`, when given (atomically).
-fn write_summary(args: &EvalArgs, out: &impl Serialize) -> Result<()> {
+/// Writes a summary as pretty JSON to `--json`, when given (atomically); returns that text
+/// (what `--report` writes as `summary.json`).
+fn write_summary(args: &EvalArgs, out: &impl Serialize) -> Result<String> {
+    let text = serde_json::to_string_pretty(out)?;
     if let Some(p) = &args.json {
-        crate::write_atomic(p, serde_json::to_string_pretty(out)?.as_bytes())?;
+        crate::write_atomic(p, text.as_bytes())?;
+    }
+    Ok(text)
+}
+
+/// Writes the report of a finished eval into `--report`, when given.
+fn write_report(args: &EvalArgs, input: Option<report::ReportInput<'_>>) -> Result<()> {
+    if let (Some(dir), Some(input)) = (&args.report, input) {
+        report::write_report(dir, &input)
+            .with_context(|| format!("writing the report into {}", dir.display()))?;
+        if !args.quiet {
+            eprintln!("report: {}", Path::new(dir).join("index.html").display());
+        }
     }
     Ok(())
 }
@@ -119,14 +148,22 @@ impl EndInfo {
 }
 
 /// Steps every eval env with the policy up to the time limit; after each step calls
-/// `visit(step, env id, env)` for each env that was still running before that step.
+/// `visit(step, env id, env)` for each env that was still running before that step. With a
+/// `recorder` (`--report`), it sees each step's states and actions (it only reads them: the
+/// flights are the same); its recording is returned.
 fn drive(
     env: &mut VecEnv,
     policy: &Policy,
     max_steps: usize,
+    args: &EvalArgs,
     mut visit: impl FnMut(usize, usize, &VecEnv),
-) -> Result<()> {
+) -> Result<Option<report::Recording>> {
     let n = env.num_envs();
+    let mut recorder = args
+        .report
+        .as_ref()
+        .map(|_| report::Recorder::new(env.task(), n));
+    let mut progress = Progress::new("eval", max_steps as u64, "steps", args.quiet);
     let mut actions = vec![0.0f32; n * env.act_dim()];
     let mut was_active = vec![true; n];
     for step in 0..max_steps {
@@ -134,12 +171,30 @@ fn drive(
         for (e, a) in was_active.iter_mut().enumerate() {
             *a = env.is_active(e);
         }
+        if let Some(r) = recorder.as_mut() {
+            r.before_step(env, &actions);
+        }
         env.step(&actions)?;
         for e in (0..n).filter(|&e| was_active[e]) {
             visit(step, e, env);
         }
+        if let Some(r) = recorder.as_mut() {
+            r.after_step(env, &was_active);
+        }
+        progress.set(step as u64 + 1, || {
+            let ended = (0..n).filter(|&e| !env.is_active(e)).count();
+            format!("{ended}/{n} episodes ended")
+        });
     }
-    Ok(())
+    progress.finish();
+    match recorder {
+        Some(r) => {
+            // The final samples carry the policy's action at the final state (never flown).
+            policy.run(env.observations(), &mut actions)?;
+            Ok(Some(r.finish(env, &actions)))
+        }
+        None => Ok(None),
+    }
 }
 
 /// Eval envs: one per episode, eval start distribution, frozen when finished.

@@ -5,8 +5,11 @@ use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
+use super::report::{LapTimes, ReportInput};
 use super::stats::{min_mean_max, Spread};
-use super::{drive, ended, eval_env, fmt_opt, write_summary, EndInfo, EvalArgs, Mean, RunInfo};
+use super::{
+    drive, ended, eval_env, fmt_opt, write_report, write_summary, EndInfo, EvalArgs, Mean, RunInfo,
+};
 
 /// A lap-time figure [s] over the laps that have it (first laps: the episodes that completed
 /// one; flying laps: every flying lap of every episode).
@@ -110,7 +113,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let mut lap_times: Vec<Vec<f64>> = vec![Vec::new(); n];
     let mut seen_flying = vec![0u32; n];
     let mut episodes: Vec<Option<RaceEpisodeOut>> = vec![None; n];
-    drive(&mut env, policy, max_steps, |_, e, env| {
+    let recording = drive(&mut env, policy, max_steps, args, |_, e, env| {
         let ep = *env.episode(e);
         if ep.race.flying_laps > seen_flying[e] {
             lap_times[e].push(ep.race.last_flying_lap);
@@ -227,5 +230,38 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         );
     }
     println!("  max speed {:.1} m/s", out.max_speed_mps);
-    write_summary(args, &out)
+    let json = write_summary(args, &out)?;
+    let input = recording.as_ref().map(|recording| ReportInput {
+        summary_json: &json,
+        recording,
+        figure: out.per_episode.iter().map(|e| e.first_lap_s).collect(),
+        fallback: out
+            .per_episode
+            .iter()
+            .map(|e| f64::from(e.gates_passed))
+            .collect(),
+        figure_name: "first lap [s]",
+        labels: out.per_episode.iter().map(label).collect(),
+        laps: Some(LapTimes {
+            first_lap_s: first,
+            flying_lap_s: flying,
+        }),
+    });
+    write_report(args, input)
+}
+
+/// A short description of an episode, for the replay's episode list.
+fn label(e: &RaceEpisodeOut) -> String {
+    let first = match e.first_lap_s {
+        Some(t) => format!("first lap {t:.2} s, "),
+        None => String::new(),
+    };
+    let end = match &e.termination {
+        Some(w) => format!(", {w} at {:.1} s", e.duration_s),
+        None => String::new(),
+    };
+    format!(
+        "episode {}: {first}{} laps, {} gates{end}",
+        e.episode, e.laps, e.gates_passed
+    )
 }

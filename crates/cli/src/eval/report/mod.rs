@@ -1,0 +1,17 @@
+//! `slung eval --report DIR`: what the eval did, to look at. `record` (per-step samples while
+//! the eval flies), `pick` (best and median episode), `csv` (trajectories), `figures` (PNG and
+//! SVG), `replay` (the 3D replay page), `index` (the report's front page), `output_dir` (what
+//! the report may write where) and `write` (the report as a whole; its layout).
+
+mod csv;
+mod figures;
+mod index;
+mod output_dir;
+mod pick;
+mod record;
+mod replay;
+mod write;
+
+pub use figures::LapTimes;
+pub use record::{Recorder, Recording};
+pub use write::{write_report, ReportInput};
