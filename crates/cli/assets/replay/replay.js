@@ -215,6 +215,12 @@
     camera.updateProjectionMatrix();
   }
 
+  // Puts the camera `d` metres from its target, keeping its direction.
+  function setDistance(d) {
+    camera.position.sub(controls.target).setLength(d).add(controls.target);
+    controls.update();
+  }
+
   function render() { controls.update(); renderer.render(scene, camera); }
 
   // --- controls --------------------------------------------------------------------------
@@ -311,8 +317,11 @@
     };
     const out = { ok: false, background: bg, episode: ep.episode };
     try {
+      // Follow the payload from 4 m, so it is large on the screen.
       follow = true; followBox.checked = true;
-      seek(0); render();
+      seek(0);
+      setDistance(4);
+      render();
       const s0 = screenOf(payload.position);
       out.start = { screen: s0, pixel: pixelAt(s0) };
       // Scrub as a user does: the slider to its end.
@@ -331,22 +340,32 @@
     } catch (e) {
       out.exception = String(e && e.stack || e);
     }
+    out.viewport = [window.innerWidth, window.innerHeight];
     out.errors = window.slungErrors.slice();
-    const pre = document.createElement('pre');
-    pre.id = 'selftest';
+    let pre = document.getElementById('selftest');
+    if (!pre) {
+      pre = document.createElement('pre');
+      pre.id = 'selftest';
+      document.body.appendChild(pre);
+    }
     pre.textContent = JSON.stringify(out);
-    document.body.appendChild(pre);
   }
-  // URL hash: #selftest, or view options for screenshots: #episode=K&t=SECONDS&follow
+  // URL hash: #selftest, or view options for screenshots: #episode=K&t=SECONDS&follow&distance=M
   const hash = window.location.hash.replace(/^#/, '');
   if (hash === 'selftest') {
-    selftest();
+    // Once the page is laid out (0.2 s after load), and again after any resize, so the result
+    // describes what the window shows. (Timers, not animation frames: a headless browser
+    // need not produce frames.)
+    const later = function () { setTimeout(selftest, 200); };
+    if (document.readyState === 'complete') later(); else window.addEventListener('load', later);
+    window.addEventListener('resize', later);
   } else if (hash) {
     const opt = {};
     hash.split('&').forEach(function (kv) { const p = kv.split('='); opt[p[0]] = p[1] === undefined ? '' : p[1]; });
     if (opt.episode !== undefined) select(Math.min(Math.max(parseInt(opt.episode, 10) || 0, 0), episodes.length - 1));
     if (opt.follow !== undefined) { follow = true; followBox.checked = true; }
     if (opt.t !== undefined) seek(parseFloat(opt.t) || 0);
+    if (opt.distance !== undefined) setDistance(parseFloat(opt.distance) || 4);
   }
   requestAnimationFrame(loop);
 })();
