@@ -69,11 +69,18 @@ impl Path3d<'_> {
             add(g);
         }
         let centre = 0.5 * (lo + hi);
-        let half = (0.5 * (hi.x - lo.x).max(hi.y - lo.y)).max(0.5) * 1.05;
-        let ground = self.scene.arena[0][2];
-        let (zlo, zhi) = (lo.z.min(ground).max(ground - 1.0), hi.z + 0.2);
-        // At least half the horizontal side: z stretched by at most 2.
+        let mut half = (0.5 * (hi.x - lo.x).max(hi.y - lo.y)).max(0.5) * 1.05;
+        // Race: down to the ground; hover: around the flight.
+        let zlo = if self.scene.gates.is_empty() {
+            lo.z - 0.2
+        } else {
+            lo.z.min(self.scene.arena[0][2])
+        };
+        let zhi = hi.z + 0.2;
+        // At least half the horizontal side (z stretched by at most 2); a tall flight widens
+        // x and y instead, so z is never squeezed.
         let zspan = (zhi - zlo).max(half);
+        half = half.max(0.5 * zspan);
         Bounds {
             centre,
             half,
@@ -126,9 +133,10 @@ impl Figure for Path3d<'_> {
             p.scale = 0.85;
             p.into_matrix()
         });
-        let fmt = |v: &f64| format!("{v:.0}");
-        // Chart z is −y.
-        let fmt_y = |v: &f64| format!("{:.0}", 0.0 - v);
+        // Whole metres on a large chart, tenths on a small one; chart z is −y.
+        let digits = if h > 3.0 { 0 } else { 1 };
+        let fmt = move |v: &f64| format!("{:.*}", digits, v + 0.0);
+        let fmt_y = move |v: &f64| format!("{:.*}", digits, 0.0 - v);
         chart
             .configure_axes()
             .label_style(label())
@@ -213,7 +221,7 @@ impl Figure for Path3d<'_> {
                     .map(|&b| q.position + q.attitude * b)
                     .collect();
                 let nose =
-                    q.position + q.attitude * DVec3::new(1.6 * self.scene.arm_length, 0.0, 0.0);
+                    q.position + q.attitude * DVec3::new(1.2 * self.scene.arm_length, 0.0, 0.0);
                 let col = series_colour(i + 1);
                 chart.draw_series([
                     PathElement::new(
