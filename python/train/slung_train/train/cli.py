@@ -13,6 +13,7 @@ import shlex
 import sys
 from typing import Any
 
+from slung_train.train import distributed
 from slung_train.train.finetune import is_onnx
 from slung_train.train.runner import train
 
@@ -86,7 +87,15 @@ def build_parser() -> argparse.ArgumentParser:
         "appended, e.g. observe_gates); the new inputs start with zero weights and normalizer statistics "
         "measured over 100 steps of the loaded policy",
     )
-    p.add_argument("--threads", type=int, default=0, help="Rust env threads (0 = all cores)")
+    p.add_argument("--nproc", type=int, default=1, metavar="N",
+                   help="train in N processes on this machine (torchrun --standalone, gloo backend): each runs --envs "
+                   "envs seeded --seed + rank, the gradients are averaged over them, rank 0 writes the run "
+                   "(python/README.md: several machines)")
+    p.add_argument("--rank-seeds", choices=["offset", "same"], default="offset",
+                   help="with several processes: process r seeds its env, torch and NumPy with --seed + r (offset, "
+                   "default), or every process with --seed (same: identical rollouts, so N processes reproduce the "
+                   "1-process run; a check, not a way to train)")
+    p.add_argument("--threads", type=int, default=0, help="Rust env threads (0 = all cores, shared out among --nproc processes)")
     p.add_argument("--torch-threads", type=int, default=None, help="torch intra-op threads (default: --threads, or all cores)")
     p.add_argument("--export", default=None, metavar="ONNX", help="where to export the final policy (default OUT/policy.onnx)")
     p.add_argument("--no-export", action="store_true", help="do not export an ONNX policy at the end")
@@ -203,6 +212,7 @@ def validate(args: argparse.Namespace) -> None:
         args.critic_warmup_lr = args.critic_lr if args.critic_lr is not None else 1e-3
     if not args.critic_warmup_lr > 0:
         raise SystemExit(f"--critic-warmup-lr must be positive, got {args.critic_warmup_lr}")
+    distributed.check_nproc(args.nproc)
     for name in ("epochs", "mini_batches", "steps_per_env", "envs"):
         if getattr(args, name) < 1:
             raise SystemExit(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}")
@@ -233,5 +243,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         return {"exit": recipe.main(argv[1:])}
     args = parse_args(argv)
     validate(args)
+    if args.nproc > 1 and not distributed.under_torchrun():
+        # `--nproc N`: the same command line in N processes under torchrun (which then train).
+        code = distributed.launch(argv, args.nproc)
+        if code != 0:
+            raise SystemExit(f"training in {args.nproc} processes failed (torchrun exit code {code})")
+        return {"exit": code, "processes": args.nproc}
     command = shlex.join(["python", "-m", "slung_train.train", *argv])
     return train(args, command)

@@ -33,6 +33,7 @@ from slung_train.checkpoint import INFOS_KEY, atomic_write_bytes, atomic_write_t
 from slung_train.env import SlungVecEnv
 from slung_train.export import export_onnx
 from slung_train.train import finetune
+from slung_train.train.distributed import Processes, default_backend
 
 
 def make_train_cfg(args: argparse.Namespace) -> dict[str, Any]:
@@ -155,12 +156,14 @@ class SlungRunner(OnPolicyRunner):
 
     alg: SlungPPO
     logger: SlungLogger
+    #: The algorithm rsl-rl builds (`resolve_callable` name), a `SlungPPO`.
+    algorithm_class: str = SLUNG_PPO
 
     def __init__(self, env: SlungVecEnv, train_cfg: dict, log_dir: str | None, slung_infos: dict) -> None:
         # rsl-rl builds the algorithm named by `algorithm.class_name` (`resolve_callable`): slung's
         # PPO, named in the runner's own copy of the configuration only, so that train_cfg.json and
         # the checkpoints' infos keep rsl-rl's "PPO" (the algorithm is PPO's, unchanged).
-        cfg = dict(train_cfg, algorithm=dict(train_cfg["algorithm"], class_name=SLUNG_PPO))
+        cfg = dict(train_cfg, algorithm=dict(train_cfg["algorithm"], class_name=self.algorithm_class))
         super().__init__(env, cfg, log_dir=log_dir, device="cpu")
         # `OnPolicyRunner.__init__` builds its `Logger` itself (no factory to override; the
         # logger only holds buffers until `learn` opens its writer): the same one, as SlungLogger.
@@ -244,6 +247,9 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
     """Runs the training that the checked options `args` (`cli.validate`) describe; `command`
     is the command line recorded in the checkpoints and the ONNX file. Returns the summary
     written to `OUT/train_summary.json`."""
+    # Under torchrun: this process's rank; only rank 0 writes (slung_train.train.distributed).
+    procs = Processes.from_env()
+    procs.init()
     # Checkpoints to start from, read before anything is written.
     start = finetune.load_sources(args)
 
@@ -252,24 +258,28 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
             args.out = str(Path(args.resume).resolve().parent)
         else:
             args.out = os.path.join("runs", f"{args.task or 'hover1'}-{time.strftime('%Y%m%d-%H%M%S')}")
+    args.out = procs.agree(args.out)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     task = args.task or start.own_task(out) or "hover1"
 
-    torch_threads = args.torch_threads or (args.threads if args.threads > 0 else os.cpu_count() or 1)
+    threads = procs.threads(args.threads)
+    torch_threads = args.torch_threads or (threads if threads > 0 else os.cpu_count() or 1)
     torch.set_num_threads(torch_threads)
-    torch.manual_seed(args.seed)
-    np.random.seed(args.seed)
+    seed = procs.seed(args.seed, same=args.rank_seeds == "same")
+    torch.manual_seed(seed)
+    np.random.seed(seed)
 
-    env = SlungVecEnv(task, num_envs=args.envs, seed=args.seed, threads=args.threads, log_interval=args.steps_per_env, overrides=args.overrides)
+    env = SlungVecEnv(task, num_envs=args.envs, seed=seed, threads=threads, log_interval=args.steps_per_env, overrides=args.overrides)
     if args.demo:
         set_demo_starts(env, args)
     start.fit_env(env, task, out)
     train_cfg = make_train_cfg(args)
     finetune.network_cfgs(train_cfg, start, args)
-    if (out / "task.toml").resolve() != Path(task).resolve():
+    if procs.writes and (out / "task.toml").resolve() != Path(task).resolve():
         atomic_write_text(out / "task.toml", env.task_spec)
-    atomic_write_text(out / "train_cfg.json", json.dumps(train_cfg, indent=2) + "\n")
+    if procs.writes:
+        atomic_write_text(out / "train_cfg.json", json.dumps(train_cfg, indent=2) + "\n")
 
     infos = {
         "task_name": env.task_name,
@@ -281,8 +291,13 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
         "num_envs": env.num_envs,
         "seed": args.seed,
         "init_from": args.init_from,
+        "processes": procs.world_size,
     }
-    runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos)
+    if procs.distributed:
+        from slung_train.train.distributed_runner import SlungDistributedRunner as runner_class
+    else:
+        runner_class = SlungRunner
+    runner = runner_class(env, train_cfg, log_dir=str(out), slung_infos=infos)
     start.load_into(runner, env, args)
     start_it = runner.current_learning_iteration
 
@@ -294,7 +309,7 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
     last_it = runner.current_learning_iteration
     checkpoint = out / f"model_{last_it}.pt"
     onnx_path = None
-    if not args.no_export:
+    if not args.no_export and procs.writes:
         onnx_path = export_onnx(
             runner.alg.get_policy(),
             args.export or (out / "policy.onnx"),
@@ -312,7 +327,10 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
         "num_envs": env.num_envs,
         "steps_per_env": args.steps_per_env,
         "seed": args.seed,
-        "threads": args.threads,
+        "processes": procs.world_size,
+        "backend": default_backend() if procs.distributed else None,
+        "synced_updates": getattr(runner.alg, "synced_updates", None),
+        "threads": threads,
         "torch_threads": torch_threads,
         "first_iteration": start_it,
         "iterations": iters,
@@ -333,6 +351,8 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
         "onnx": str(onnx_path) if onnx_path else None,
         "command": command,
     }
-    atomic_write_text(out / "train_summary.json", json.dumps(summary, indent=2) + "\n")
-    print(json.dumps(summary, indent=2))
+    if procs.writes:
+        atomic_write_text(out / "train_summary.json", json.dumps(summary, indent=2) + "\n")
+        print(json.dumps(summary, indent=2))
+    procs.close()
     return summary

@@ -1,0 +1,38 @@
+"""Run by `test_distributed.py` under torchrun (one process per rank): two short trainings
+through `slung_train.train.main`, one with per-rank seeds (`--rank-seeds offset`) into
+`OUT/offset`, one with the same seed on every rank (`--rank-seeds same`) into `OUT/same`.
+
+Each rank records, after every PPO update, the SHA-256 of its actor and critic
+(`distributed_runner.network_digest`, computed here, independently of the runner's own
+check) into `OUT/<run>/digests_rank<R>.json`, so the test can compare the ranks itself.
+
+    python -m torch.distributed.run --standalone --nproc-per-node 2 distributed_worker.py OUT ARGS...
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from slung_train.train import main
+from slung_train.train.distributed_runner import SlungDistributedPPO, network_digest
+
+out, args = Path(sys.argv[1]), sys.argv[2:]
+rank = int(os.environ["RANK"])
+digests: list[str] = []
+update = SlungDistributedPPO.update
+
+
+def recording_update(self: SlungDistributedPPO) -> dict[str, float]:
+    losses = update(self)
+    digests.append(network_digest([self._raw_actor, self._raw_critic]).numpy().tobytes().hex())
+    return losses
+
+
+SlungDistributedPPO.update = recording_update  # type: ignore[method-assign]
+for run in ("offset", "same"):
+    digests.clear()
+    main([*args, "--rank-seeds", run, "--out", str(out / run)])
+    (out / run / f"digests_rank{rank}.json").write_text(json.dumps(digests))
