@@ -4,7 +4,9 @@
 (`slung_train.train.cli`): it resolves the run directory and the task, seeds torch and NumPy,
 builds the env (`SlungVecEnv`) and the rsl-rl configuration (`make_train_cfg`), constructs the
 runner (`SlungRunner`), applies the fine-tune options (`slung_train.train.finetune`), runs PPO,
-exports the policy and writes `train_summary.json`.
+exports the policy and writes `train_summary.json`. Under torchrun (`--nproc`) each process
+seeds with `--seed` + rank, builds `SlungDistributedRunner` (`distributed_runner`) and only
+rank 0 writes the run directory (`distributed.Processes`).
 
 `SlungRunner` is rsl-rl-lib 5.5.1's `OnPolicyRunner` with slung's algorithm (`SlungPPO`, which
 can regroup its optimizer for the fine-tune options), slung's logger (`SlungLogger`, which adds
