@@ -9,14 +9,47 @@
 //! action `[rx ry rz thrust]` (policy output, nominally in [−1, 1]), the commanded body rates
 //! (quad body) and collective thrust it maps to, the collective thrust applied after the rate
 //! controller and the motor limits, that thrust's limit, and the link tension (positive pulls,
-//! negative pushes). Values are shortest round-trip decimals: parsing gives the recorded `f64`.
+//! negative pushes). Values are rounded to their quantity's resolution ([`Quantity`]: time to
+//! 1 µs, positions to 0.1 mm, velocities to 0.1 mm/s, quaternions to 1e-5, body rates to
+//! 1e-4 rad/s, actions to 1e-5, forces to 1 mN), fixed point without trailing zeros.
 
-use std::fmt::Write;
-
+use super::precision::{write_rounded, Quantity};
 use super::record::{EpisodeTrace, Scene};
 
 /// The header fields, in column order, for `n` quads.
 pub fn header(n: usize) -> Vec<String> {
+    columns(n).into_iter().map(|(name, _)| name).collect()
+}
+
+/// The quantity of each column, in column order, for `n` quads (what it is rounded to).
+pub fn quantities(n: usize) -> Vec<Quantity> {
+    columns(n).into_iter().map(|(_, q)| q).collect()
+}
+
+/// Each column's header field and quantity, in column order, for `n` quads.
+fn columns(n: usize) -> Vec<(String, Quantity)> {
+    let h = names(n);
+    let mut q = vec![Quantity::Time];
+    let body = |q: &mut Vec<Quantity>| {
+        q.extend([Quantity::Length; 3]);
+        q.extend([Quantity::Velocity; 3]);
+        q.extend([Quantity::Quaternion; 4]);
+        q.extend([Quantity::BodyRate; 3]);
+    };
+    body(&mut q);
+    q.extend([Quantity::Count; 2]);
+    for _ in 0..n {
+        body(&mut q);
+        q.extend([Quantity::Action; 4]);
+        q.extend([Quantity::BodyRate; 3]);
+        q.extend([Quantity::Force; 4]);
+    }
+    debug_assert_eq!(h.len(), q.len());
+    h.into_iter().zip(q).collect()
+}
+
+/// The header fields alone, in column order, for `n` quads.
+fn names(n: usize) -> Vec<String> {
     let mut h = vec!["time [s]".to_string()];
     let xyz = ["x", "y", "z"];
     let wxyz = ["w", "x", "y", "z"];
@@ -66,6 +99,7 @@ pub fn header(n: usize) -> Vec<String> {
 /// The CSV text of one episode.
 pub fn trajectory_csv(scene: &Scene, trace: &EpisodeTrace) -> String {
     let n = scene.n();
+    let quantities = quantities(n);
     let mut out = header(n).join(",");
     out.push('\n');
     let mut row: Vec<f64> = Vec::with_capacity(16 + 24 * n);
@@ -91,11 +125,12 @@ pub fn trajectory_csv(scene: &Scene, trace: &EpisodeTrace) -> String {
             row.push(scene.thrust_limit);
             row.push(q.tension);
         }
-        for (k, v) in row.iter().enumerate() {
+        debug_assert_eq!(row.len(), quantities.len());
+        for (k, (&v, &q)) in row.iter().zip(&quantities).enumerate() {
             if k > 0 {
                 out.push(',');
             }
-            write!(out, "{v}").expect("writing to a String cannot fail");
+            write_rounded(&mut out, v, q);
         }
         out.push('\n');
     }
@@ -122,5 +157,31 @@ mod tests {
         sorted.sort();
         sorted.dedup();
         assert_eq!(sorted.len(), h.len(), "column names are unique");
+    }
+
+    #[test]
+    fn each_column_is_rounded_as_its_unit_says() {
+        let (h, q) = (header(2), quantities(2));
+        assert_eq!(h.len(), q.len());
+        for (name, q) in h.iter().zip(&q) {
+            let want = if name.starts_with("time") {
+                Quantity::Time
+            } else if name.contains("[m;") {
+                Quantity::Length
+            } else if name.contains("[m/s;") {
+                Quantity::Velocity
+            } else if name.contains("attitude") {
+                Quantity::Quaternion
+            } else if name.contains("[rad/s;") {
+                Quantity::BodyRate
+            } else if name.contains("policy output") {
+                Quantity::Action
+            } else if name.contains("[N") {
+                Quantity::Force
+            } else {
+                Quantity::Count
+            };
+            assert_eq!(*q, want, "{name}");
+        }
     }
 }

@@ -1,8 +1,13 @@
 //! The series the per-episode figures plot, taken from a trace once, so the figures and the
-//! JSON sidecar (`figures.json` beside them) hold the very same numbers.
+//! JSON sidecar (`figures.json` beside them) hold the very same numbers. Every number is
+//! rounded as `trajectory.csv` rounds its quantity ([`Quantity`]), so a series that is a CSV
+//! column equals that column exactly, and the derived ones (speed, distance to the goal) are
+//! computed from the CSV's rounded values.
 
+use glam::DVec3;
 use serde::Serialize;
 
+use super::super::precision::{rounded, Quantity};
 use super::super::record::{EpisodeTrace, GatePassage, Scene};
 
 /// What the per-episode figures plot, per control step (the trace's samples).
@@ -12,7 +17,7 @@ pub struct EpisodeSeries {
     pub episode: usize,
     /// Sample times [s].
     pub time_s: Vec<f64>,
-    /// Payload speed |v0| [m/s].
+    /// Payload speed |v0| [m/s] of the CSV's (rounded) velocity, rounded as a velocity.
     pub payload_speed_mps: Vec<f64>,
     /// Gate passages (race; empty for hover).
     pub gate_passages: Vec<GatePassage>,
@@ -28,17 +33,25 @@ pub struct EpisodeSeries {
     pub body_rate_radps: Vec<Vec<[f64; 3]>>,
     /// Link tension per link [N] (positive pulls, negative pushes).
     pub link_tension_n: Vec<Vec<f64>>,
-    /// Hover: payload distance to the goal [m]; `None` for race.
+    /// Hover: distance [m] from the CSV's (rounded) payload position to the goal, rounded as a
+    /// length; `None` for race.
     pub goal_distance_m: Option<Vec<f64>>,
 }
 
 impl EpisodeSeries {
-    /// The series of `trace`.
+    /// The series of `trace`, rounded as the CSV rounds them.
     pub fn of(scene: &Scene, trace: &EpisodeTrace) -> Self {
         let n = scene.n();
+        let round3 = |v: DVec3, q: Quantity| v.to_array().map(|x| rounded(x, q));
         let per_quad = |f: &dyn Fn(&super::super::record::QuadSample) -> f64| -> Vec<Vec<f64>> {
             (0..n)
-                .map(|i| trace.samples.iter().map(|s| f(&s.quads[i])).collect())
+                .map(|i| {
+                    trace
+                        .samples
+                        .iter()
+                        .map(|s| rounded(f(&s.quads[i]), Quantity::Force))
+                        .collect()
+                })
                 .collect()
         };
         let per_quad3 = |commanded: bool| -> Vec<Vec<[f64; 3]>> {
@@ -49,11 +62,12 @@ impl EpisodeSeries {
                         .iter()
                         .map(|s| {
                             let q = &s.quads[i];
-                            if commanded {
-                                q.commanded_body_rate.to_array()
+                            let rate = if commanded {
+                                q.commanded_body_rate
                             } else {
-                                q.body_rate.to_array()
-                            }
+                                q.body_rate
+                            };
+                            round3(rate, Quantity::BodyRate)
                         })
                         .collect()
                 })
@@ -61,16 +75,30 @@ impl EpisodeSeries {
         };
         Self {
             episode: trace.episode,
-            time_s: trace.samples.iter().map(|s| s.time).collect(),
+            time_s: trace
+                .samples
+                .iter()
+                .map(|s| rounded(s.time, Quantity::Time))
+                .collect(),
             payload_speed_mps: trace
                 .samples
                 .iter()
-                .map(|s| s.payload.velocity.length())
+                .map(|s| {
+                    let v = DVec3::from(round3(s.payload.velocity, Quantity::Velocity));
+                    rounded(v.length(), Quantity::Velocity)
+                })
                 .collect(),
-            gate_passages: trace.passages.clone(),
+            gate_passages: trace
+                .passages
+                .iter()
+                .map(|p| GatePassage {
+                    time_s: rounded(p.time_s, Quantity::Time),
+                    ..*p
+                })
+                .collect(),
             thrust_n: per_quad(&|q| q.thrust),
-            thrust_limit_n: scene.thrust_limit,
-            max_body_rate_radps: scene.max_body_rate.to_array(),
+            thrust_limit_n: rounded(scene.thrust_limit, Quantity::Force),
+            max_body_rate_radps: round3(scene.max_body_rate, Quantity::BodyRate),
             commanded_body_rate_radps: per_quad3(true),
             body_rate_radps: per_quad3(false),
             link_tension_n: per_quad(&|q| q.tension),
@@ -78,7 +106,10 @@ impl EpisodeSeries {
                 trace
                     .samples
                     .iter()
-                    .map(|s| (s.payload.position - g).length())
+                    .map(|s| {
+                        let p = DVec3::from(round3(s.payload.position, Quantity::Length));
+                        rounded((p - g).length(), Quantity::Length)
+                    })
                     .collect()
             }),
         }
