@@ -6,7 +6,7 @@
 //! - the scene renders: where the payload is drawn the pixels are not the background, both in
 //!   the page's own read-back and in Chromium's screenshot of the window;
 //! - scrubbing the time slider to its end puts the payload at the last recorded position (the
-//!   last row of the best episode's trajectory.csv).
+//!   last row of the best episode's trajectory.csv, to the page's sub-millimetre grid).
 //!
 //! The page checks itself when opened with `#selftest` and writes its result as JSON into
 //! `<pre id="selftest">`, which `--dump-dom` returns.
@@ -186,7 +186,8 @@ fn replay_renders_and_scrubs_offline_in_headless_chromium() {
             "{when}: payload pixel {px:?} is the background {bg:?}"
         );
     }
-    // Scrubbed to the end: the payload is where the recording ends (f32 in the page).
+    // Scrubbed to the end: the payload is where the recording ends, to the page's position
+    // grid (half a step, under 0.5 mm), the CSV's rounding (0.05 mm) and f32.
     let best = r["episode"].as_u64().unwrap();
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap())
@@ -202,10 +203,12 @@ fn replay_renders_and_scrubs_offline_in_headless_chromium() {
         .unwrap() as u64;
     assert_eq!(best, want_best, "the replay opens on the best episode");
     let last = last_csv_position(&report.join("best/trajectory.csv"));
+    let step = r["positionStep"].as_f64().unwrap();
+    assert!(step > 0.0 && step < 1e-3, "position step {step} m");
     for k in 0..3 {
         let shown = r["end"]["shown"][k].as_f64().unwrap();
         assert!(
-            (shown - last[k]).abs() < 1e-5,
+            (shown - last[k]).abs() <= 0.5 * step + 0.5e-4 + 1e-5,
             "axis {k}: shown {shown}, recorded {}",
             last[k]
         );

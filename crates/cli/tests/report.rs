@@ -204,7 +204,8 @@ fn race_report_figures_plot_the_csv_and_the_eval_is_unchanged() {
         assert_eq!(passed[row], (k + 1) as f64);
         assert_eq!(passed[row - 1], k as f64);
     }
-    // Speed is |v0| of the CSV's velocity columns.
+    // Speed is |v0| of the CSV's velocity columns, rounded as the CSV rounds velocities
+    // (0.1 mm/s).
     let v: Vec<f64> = (0..time.len())
         .map(|r| {
             ["x", "y", "z"]
@@ -215,7 +216,11 @@ fn race_report_figures_plot_the_csv_and_the_eval_is_unchanged() {
         })
         .collect();
     let speed = f64s(&fig["payload_speed_mps"]);
-    assert!(v.iter().zip(&speed).all(|(a, b)| (a - b).abs() < 1e-12));
+    assert_eq!(speed.len(), v.len());
+    assert!(v
+        .iter()
+        .zip(&speed)
+        .all(|(a, b)| (a - b).abs() <= 0.5e-4 + 1e-12));
     // Lap-time histogram data: every first and flying lap of every episode.
     let laps: Value =
         serde_json::from_str(&std::fs::read_to_string(report.join("lap_times.json")).unwrap())
@@ -243,12 +248,12 @@ fn hover_report_plots_the_distance_to_the_goal() {
         )
         .unwrap();
         let plotted = f64s(&fig["goal_distance_m"]);
-        // hover3's goal is [0, 0, 5].
+        // hover3's goal is [0, 0, 5]; distances are kept, like positions, to 0.1 mm.
         for (r, d) in plotted.iter().enumerate() {
             let p = ["x", "y", "z"].map(|a| csv[&format!("payload_position_{a} [m; world]")][r]);
             let want = (p[0].powi(2) + p[1].powi(2) + (p[2] - 5.0).powi(2)).sqrt();
             assert!(
-                (d - want).abs() < 1e-12,
+                (d - want).abs() <= 0.5e-4 + 1e-12,
                 "row {r}: plotted {d}, CSV gives {want}"
             );
         }
@@ -322,4 +327,81 @@ fn quiet_silences_progress_and_progress_goes_to_stderr_only() {
         "{err}"
     );
     assert_eq!(loud.stdout, quiet.stdout);
+}
+
+/// Bytes of all files under `dir`, recursively.
+fn dir_bytes(dir: &Path) -> u64 {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            let meta = e.metadata().unwrap();
+            if meta.is_dir() {
+                dir_bytes(&e.path())
+            } else {
+                meta.len()
+            }
+        })
+        .sum()
+}
+
+#[test]
+fn a_race_report_of_20_episodes_stays_below_10_mb() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("r");
+    let out = Command::new(env!("CARGO_BIN_EXE_slung"))
+        .current_dir(root())
+        .args([
+            "eval",
+            "--policy",
+            "policies/race3.onnx",
+            "--episodes",
+            "20",
+        ])
+        .args(["--seed", "0", "--threads", "1", "--quiet", "--report"])
+        .arg(&report)
+        .output()
+        .unwrap();
+    ok(&out);
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap())
+            .unwrap();
+    // Frames the replay holds: one per control step of each episode, plus its final state; a
+    // full race3 episode (32 s at 0.02 s) has 1601.
+    let frames: Vec<u64> = summary["per_episode"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (e["duration_s"].as_f64().unwrap() / 0.02).round() as u64 + 1)
+        .collect();
+    assert_eq!(frames.len(), 20);
+    assert!(frames.iter().all(|&f| f <= 1601));
+    // The replay is what grows with the episodes: 16-bit frames of 56 bytes, 74⅔ in base64,
+    // beside three.js and the page (under 0.6 MB).
+    let frame_b64 = 56.0 * 4.0 / 3.0;
+    let replay = std::fs::metadata(report.join("replay.html")).unwrap().len();
+    let page = replay as f64 - frame_b64 * frames.iter().sum::<u64>() as f64;
+    assert!(
+        (500_000.0..600_000.0).contains(&page),
+        "replay.html: {replay} bytes, {page} besides the frames"
+    );
+    // The whole directory, and what it would hold if every episode flew its full 32 s (the
+    // best and median episodes, whose CSVs and figures it holds, already do).
+    let total = dir_bytes(&report);
+    let missing: u64 = frames.iter().map(|f| 1601 - f).sum();
+    let worst = total as f64 + frame_b64 * missing as f64;
+    assert!(
+        worst < 10e6,
+        "the report holds {total} bytes, {worst} with 20 full episodes"
+    );
+    for sub in ["best", "median"] {
+        let csv = std::fs::read_to_string(report.join(sub).join("trajectory.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 1602, "{sub}: a full episode");
+        // 88 columns of short decimals: under 8 bytes a value on average, comma included.
+        assert!(
+            csv.len() < 1602 * 88 * 8,
+            "{sub}/trajectory.csv: {} bytes",
+            csv.len()
+        );
+    }
 }

@@ -1,23 +1,41 @@
 // slung replay: draws a recorded eval (payload, links, quads, gates, path) with three.js.
-// Data: the JSON of the element #slung-data; each episode's frames are a base64 little-endian
-// Float32Array, `stride = 8 + 7 n` floats per frame:
-//   [t, payload x y z, payload qw qx qy qz, then per quad: x y z, qw qx qy qz]
-// (metres, world frame with z up; quaternions body -> world).
+// Data: the JSON of the element #slung-data; each episode's frames are base64 little-endian
+// 16-bit integers, `values_per_frame = 7 (n + 1)` a frame (frame k is the sample at k * dt):
+//   [payload x y z qw qx qy qz, then per quad: x y z qw qx qy qz]
+// with positions in counts of `position_step` metres from `position_origin` (world frame,
+// z up) and quaternion components (body -> world) in counts of 1 / `quaternion_scale`.
+// They are decoded into `stride = 8 + 7 n` floats a frame: [t, then the same in metres and
+// unit quaternions].
 // Test hook: window.slungReplay; with the URL hash #selftest the page checks itself and writes
 // the result as JSON into <pre id="selftest">.
 (function () {
   'use strict';
   const data = JSON.parse(document.getElementById('slung-data').textContent);
   const n = data.n;
-  const stride = data.stride;
-  if (stride !== 8 + 7 * n) throw new Error('replay data: stride ' + stride + ' does not fit n = ' + n);
+  const packed = data.values_per_frame;
+  if (packed !== 7 * (n + 1)) throw new Error('replay data: ' + packed + ' values a frame do not fit n = ' + n);
+  const stride = 8 + 7 * n;
   const BG = 0xf4f6f8;
 
   function decode(b64) {
     const bin = atob(b64);
     const bytes = new Uint8Array(bin.length);
     for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
-    return new Float32Array(bytes.buffer);
+    const view = new DataView(bytes.buffer);
+    const frames = bytes.length / (2 * packed);
+    const o = data.position_origin, step = data.position_step, qs = data.quaternion_scale;
+    const f = new Float32Array(frames * stride);
+    for (let k = 0; k < frames; k++) {
+      f[k * stride] = k * data.dt;
+      for (let b = 0; b <= n; b++) {
+        const src = 2 * (k * packed + 7 * b), dst = k * stride + 1 + 7 * b;
+        for (let j = 0; j < 3; j++) f[dst + j] = o[j] + step * view.getInt16(src + 2 * j, true);
+        const q = [0, 1, 2, 3].map(function (j) { return view.getInt16(src + 6 + 2 * j, true) / qs; });
+        const norm = Math.hypot(q[0], q[1], q[2], q[3]) || 1;
+        for (let j = 0; j < 4; j++) f[dst + 3 + j] = q[j] / norm;
+      }
+    }
+    return f;
   }
   const episodes = data.episodes.map(function (e) {
     const f = decode(e.data);
@@ -315,7 +333,7 @@
     const differs = function (px) {
       return Math.abs(px[0] - bg[0]) + Math.abs(px[1] - bg[1]) + Math.abs(px[2] - bg[2]) > 30;
     };
-    const out = { ok: false, background: bg, episode: ep.episode };
+    const out = { ok: false, background: bg, episode: ep.episode, positionStep: data.position_step };
     try {
       // Follow the payload from 4 m, so it is large on the screen.
       follow = true; followBox.checked = true;
