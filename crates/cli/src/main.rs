@@ -13,7 +13,8 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "slung", version, about)]
 struct Cli {
-    /// No progress bars or progress lines on stderr (eval, bench); stdout is unchanged.
+    /// No progress bars or progress lines on stderr (eval, bench; stdout is unchanged); train:
+    /// passed on to `python -m slung_train.train --quiet`, which prints only its summary JSON.
     #[arg(long, short, global = true)]
     quiet: bool,
     #[command(subcommand)]
@@ -45,7 +46,7 @@ fn main() -> std::process::ExitCode {
             eval::run(a)
         }
         Command::Bench(b) => bench::run(b, cli.quiet),
-        Command::Train(a) => train::run(a),
+        Command::Train(a) => train::run(a, cli.quiet),
         Command::PolicyRun(a) => policy_run::run(a),
     };
     match result {
@@ -74,4 +75,38 @@ pub(crate) fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> anyhow::Resu
     std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pass-through arguments and the global `--quiet` of `slung ARGS…` for `train`.
+    fn train_line(line: &[&str]) -> (Vec<String>, bool) {
+        let cli = Cli::try_parse_from(line).unwrap();
+        let Command::Train(a) = cli.command else {
+            panic!("not train: {line:?}")
+        };
+        (train::python_args(&a.args, cli.quiet).unwrap(), cli.quiet)
+    }
+
+    #[test]
+    fn train_quiet_reaches_python_wherever_it_is_written() {
+        for line in [
+            &["slung", "train", "--quiet", "--task", "hover1"][..],
+            &["slung", "--quiet", "train", "--task", "hover1"],
+            &["slung", "-q", "train", "--task", "hover1"],
+            &["slung", "train", "--task", "hover1", "--quiet"],
+        ] {
+            let (args, _) = train_line(line);
+            assert_eq!(
+                args.iter().filter(|a| *a == "--quiet").count(),
+                1,
+                "{line:?} → {args:?}"
+            );
+            assert!(args.windows(2).any(|w| w == ["--task", "hover1"]));
+        }
+        let (args, quiet) = train_line(&["slung", "train", "--task", "hover1"]);
+        assert!(!quiet && args == ["--task", "hover1"]);
+    }
 }
