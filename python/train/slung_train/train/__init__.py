@@ -14,7 +14,8 @@ configuration, the command line), enough to rebuild and export the actor alone.
 
 The package: `cli` (the options, their checks, `main`), `runner` (the env, the rsl-rl
 configuration, `SlungRunner`, the run and its summary), `finetune` (`--resume`, `--init-from`,
-`--grow-obs`, the std options, the critic warm-up and rate, the anchor).
+`--grow-obs`, the std options, the critic warm-up and rate, the anchor), `progress` (a tqdm bar
+on a terminal, rsl-rl's per-iteration block otherwise, nothing under `--quiet`).
 """
 
 from slung_train.train.cli import main, parse_args, parse_std, validate

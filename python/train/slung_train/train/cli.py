@@ -156,6 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hidden", type=int, nargs="+", default=[128, 128], help="MLP hidden sizes (actor and critic)")
     p.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
     p.add_argument("--no-random-ep-len", action="store_true", help="do not randomize initial episode lengths")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="print only the final summary JSON on stdout: no per-iteration log, no notes, no progress bar. "
+        "Without it: a progress bar on stderr when stderr is a terminal, rsl-rl's per-iteration block on "
+        "stdout otherwise (and when stdout is a file)",
+    )
     return p
 
 

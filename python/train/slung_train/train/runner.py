@@ -4,17 +4,20 @@
 (`slung_train.train.cli`): it resolves the run directory and the task, seeds torch and NumPy,
 builds the env (`SlungVecEnv`) and the rsl-rl configuration (`make_train_cfg`), constructs the
 runner (`SlungRunner`), applies the fine-tune options (`slung_train.train.finetune`), runs PPO,
-exports the policy and writes `train_summary.json`.
+exports the policy and writes `train_summary.json`, printing it on stdout; under `--quiet` that
+JSON is all it prints there.
 
 `SlungRunner` is rsl-rl-lib 5.5.1's `OnPolicyRunner` with slung's algorithm (`SlungPPO`, which
 can regroup its optimizer for the fine-tune options), slung's logger (`SlungLogger`, which adds
-up the collection and learning times) and checkpoints written atomically with slung's infos.
+up the collection and learning times and shows the run's progress:
+`slung_train.train.progress`) and checkpoints written atomically with slung's infos.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import io
 import json
 import os
 import statistics
@@ -33,6 +36,7 @@ from slung_train.checkpoint import INFOS_KEY, atomic_write_bytes, atomic_write_t
 from slung_train.env import SlungVecEnv
 from slung_train.export import export_onnx
 from slung_train.train import finetune
+from slung_train.train.progress import IterationProgress
 
 
 def make_train_cfg(args: argparse.Namespace) -> dict[str, Any]:
@@ -122,11 +126,15 @@ class SlungPPO(PPO):
 
 class SlungLogger(Logger):
     """rsl-rl's `Logger` that also adds up each iteration's collection and learning times
-    [s] and counts the iterations logged, and prints the anchor's KL (`--anchor-coef`) after
-    each iteration's log."""
+    [s] and counts the iterations logged, prints the anchor's KL (`--anchor-coef`) after
+    each iteration's log, and shows the run's progress (`progress`): rsl-rl's per-iteration
+    block where `progress.print_block`, else a bar or nothing (its TensorBoard scalars are
+    written either way)."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, progress: IterationProgress | None = None, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
+        #: What the run shows per iteration (default: as the process's streams allow).
+        self.progress = progress if progress is not None else IterationProgress(quiet=False)
         #: Seconds spent collecting rollouts, and in PPO's updates, over the iterations logged.
         self.collect_time = 0.0
         self.learn_time = 0.0
@@ -140,9 +148,21 @@ class SlungLogger(Logger):
         self.collect_time += kwargs["collect_time"]
         self.learn_time += kwargs["learn_time"]
         self.iterations_run += 1
-        super().log(*args, **kwargs)
-        if self.anchor is not None:
-            print(f"{'Anchor KL (last mini-batch):':>40} {self.anchor.kl:.4f}")
+        if self.progress.print_block:
+            super().log(*args, **kwargs)
+            if self.anchor is not None:
+                print(f"{'Anchor KL (last mini-batch):':>40} {self.anchor.kl:.4f}")
+        else:
+            with contextlib.redirect_stdout(io.StringIO()):
+                super().log(*args, **kwargs)
+        self.progress.iteration(
+            it=kwargs["it"],
+            start_it=kwargs["start_it"],
+            total_it=kwargs["total_it"],
+            iteration_time=kwargs["collect_time"] + kwargs["learn_time"],
+            mean_reward=statistics.mean(self.rewbuffer) if self.rewbuffer else None,
+            extra=None if self.anchor is None else {"anchor_kl": f"{self.anchor.kl:.4f}"},
+        )
 
 
 #: `SlungPPO` as rsl-rl's `resolve_callable` reads a class name.
@@ -150,13 +170,20 @@ SLUNG_PPO = f"{__name__}:SlungPPO"
 
 
 class SlungRunner(OnPolicyRunner):
-    """`OnPolicyRunner` with `SlungPPO` and `SlungLogger`, whose checkpoints are written
-    atomically and carry slung's infos (`infos["slung"]`)."""
+    """`OnPolicyRunner` with `SlungPPO` and `SlungLogger` (showing `progress`), whose checkpoints
+    are written atomically and carry slung's infos (`infos["slung"]`)."""
 
     alg: SlungPPO
     logger: SlungLogger
 
-    def __init__(self, env: SlungVecEnv, train_cfg: dict, log_dir: str | None, slung_infos: dict) -> None:
+    def __init__(
+        self,
+        env: SlungVecEnv,
+        train_cfg: dict,
+        log_dir: str | None,
+        slung_infos: dict,
+        progress: IterationProgress | None = None,
+    ) -> None:
         # rsl-rl builds the algorithm named by `algorithm.class_name` (`resolve_callable`): slung's
         # PPO, named in the runner's own copy of the configuration only, so that train_cfg.json and
         # the checkpoints' infos keep rsl-rl's "PPO" (the algorithm is PPO's, unchanged).
@@ -173,6 +200,7 @@ class SlungRunner(OnPolicyRunner):
             gpu_world_size=self.gpu_world_size,
             gpu_global_rank=self.gpu_global_rank,
             device=self.device,
+            progress=progress,
         )
         self.slung_infos = slung_infos
         #: The rate a checkpoint's one parameter group is stored at while the optimizer holds two
@@ -242,8 +270,20 @@ def set_demo_starts(env: SlungVecEnv, args: argparse.Namespace) -> None:
 
 def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
     """Runs the training that the checked options `args` (`cli.validate`) describe; `command`
-    is the command line recorded in the checkpoints and the ONNX file. Returns the summary
-    written to `OUT/train_summary.json`."""
+    is the command line recorded in the checkpoints and the ONNX file. Prints the summary
+    written to `OUT/train_summary.json` on stdout and returns it. Under `--quiet` nothing else
+    reaches stdout (rsl-rl's and slung's notes and per-iteration blocks are dropped) and no bar
+    is drawn; otherwise `IterationProgress` decides between bar and blocks."""
+    # What the run shows, decided on the streams as they are before --quiet silences stdout.
+    progress = IterationProgress(quiet=args.quiet)
+    with contextlib.redirect_stdout(io.StringIO()) if args.quiet else contextlib.nullcontext():
+        summary = _train(args, command, progress)
+    print(json.dumps(summary, indent=2))
+    return summary
+
+
+def _train(args: argparse.Namespace, command: str, progress: IterationProgress) -> dict[str, Any]:
+    """`train` but the summary's print: everything from the options to `train_summary.json`."""
     # Checkpoints to start from, read before anything is written.
     start = finetune.load_sources(args)
 
@@ -282,7 +322,7 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
         "seed": args.seed,
         "init_from": args.init_from,
     }
-    runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos)
+    runner = SlungRunner(env, train_cfg, log_dir=str(out), slung_infos=infos, progress=progress)
     start.load_into(runner, env, args)
     start_it = runner.current_learning_iteration
 
@@ -334,5 +374,4 @@ def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
         "command": command,
     }
     atomic_write_text(out / "train_summary.json", json.dumps(summary, indent=2) + "\n")
-    print(json.dumps(summary, indent=2))
     return summary
