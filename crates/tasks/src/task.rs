@@ -29,7 +29,7 @@ pub struct TaskScratch {
 
 #[derive(Debug, Clone)]
 enum Kind {
-    Hover(HoverTaskConfig),
+    Hover(Box<HoverTaskConfig>),
     Race(Box<RaceTask>),
 }
 
@@ -49,7 +49,7 @@ impl Task {
     /// inline, and the track's arena replaces `[arena]`.
     pub fn new(mut config: TaskConfig) -> Result<Self, TaskError> {
         let kind = match &mut config.task {
-            TaskKindConfig::Hover(h) => Kind::Hover(*h),
+            TaskKindConfig::Hover(h) => Kind::Hover(Box::new(*h)),
             TaskKindConfig::Race(r) => {
                 let track = match &r.race.track {
                     TrackChoice::Name(name) => registry::resolve_track(name)?,

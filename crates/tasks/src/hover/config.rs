@@ -120,7 +120,7 @@ impl HoverReward {
         }
         if !(self.precision_scale_m.is_finite() && self.precision_scale_m > 0.0) {
             return Err(TaskError::invalid(
-                &format!("{prefix}.precision_scale_m"),
+                format!("{prefix}.precision_scale_m"),
                 format!("must be finite and > 0, got {}", self.precision_scale_m),
             ));
         }
