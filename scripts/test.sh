@@ -3,14 +3,15 @@
 #   Rust: cargo test (release profile: one build of tract serves tests, benches and the CLI).
 #   Python: builds the venv (~/.cache/slung/venv) and the `slung` module, then pytest
 #   (env contract, zero-copy, bad actions, train → export → Rust runtime round trip).
-# Reuses ~/.cache/slung/{target,venv} when present; builds them from nothing when absent.
+# Reuses the venv (~/.cache/slung/venv) and the Cargo target directory ($CARGO_TARGET_DIR, default
+# the checkout's target/, shared with `cargo run`) when present; builds them from nothing when absent.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$here/target}"
 echo "== cargo test (the workspace's default members: all crates but crates/python; release)"
 cargo test --release
-echo "== python: venv + slung module"
+echo "== python: venv + the slung and slung_train packages (maturin develop)"
 venv="$("$here/scripts/build-python.sh" | tail -n 1)"
 # `cargo test` built the `slung` binary for the CLI's integration tests, with the feature set of
 # the test build; building it again with `-p slung-cli` would resolve other features and
@@ -18,4 +19,4 @@ venv="$("$here/scripts/build-python.sh" | tail -n 1)"
 export SLUNG_BIN="$CARGO_TARGET_DIR/release/slung"
 [[ -x "$SLUNG_BIN" ]] || cargo build --release --bin slung
 echo "== pytest"
-PYTHONPATH="$here/python/train${PYTHONPATH:+:$PYTHONPATH}" "$venv/bin/python" -m pytest -q python/tests
+"$venv/bin/python" -m pytest -q python/tests

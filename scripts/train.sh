@@ -5,4 +5,4 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$("$here/scripts/build-python.sh" | tail -n 1)"
 cd "$here"
-PYTHONPATH="$here/python/train${PYTHONPATH:+:$PYTHONPATH}" exec "$venv/bin/python" -m slung_train.train "$@"
+exec "$venv/bin/python" -m slung_train.train "$@"

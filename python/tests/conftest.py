@@ -1,8 +1,9 @@
 """Shared test helpers for slung's Python side.
 
-Prerequisites: the `slung` extension module built into the venv
-(``maturin develop --release -m crates/python/Cargo.toml``); tests that need it are skipped
-with that hint otherwise. `slung_train` is imported from ``python/train`` (no install needed).
+Prerequisites: the `slung` package with its extension module installed into the venv
+(``maturin develop --release`` at the repository root, as scripts/build-python.sh does); tests
+that need it are skipped with that hint otherwise. `slung_train` is imported from
+``python/train``.
 
 The Rust side of the ONNX round trip runs the `slung` binary:
 
@@ -12,7 +13,7 @@ The Rust side of the ONNX round trip runs the `slung` binary:
 the command must write `ACT.npy` the same way with shape (batch, act_dim): the policy's
 actions for each observation row, exactly as the Rust runtime computes them (no clipping).
 `SLUNG_BIN` defaults to ``$CARGO_TARGET_DIR/release/slung`` (``CARGO_TARGET_DIR`` defaults
-to ``~/.cache/slung/target``, the project's shared target directory). Tests that need it are
+to the checkout's ``target/``). Tests that need it are
 skipped, with the reason, when the binary or its `policy-run` subcommand is missing.
 """
 
@@ -31,7 +32,7 @@ sys.path.insert(0, str(REPO / "python" / "train"))
 
 #: Skip reason of the tests that need the `slung` extension module.
 SLUNG_MISSING = (
-    "the `slung` extension is not built: run `maturin develop --release -m crates/python/Cargo.toml` in the venv"
+    "the `slung` extension is not built: run `maturin develop --release` at the repository root in the venv"
 )
 
 
@@ -40,7 +41,7 @@ def slung_bin() -> Path:
     explicit = os.environ.get("SLUNG_BIN")
     if explicit:
         return Path(explicit)
-    target = os.environ.get("CARGO_TARGET_DIR") or str(Path.home() / ".cache" / "slung" / "target")
+    target = os.environ.get("CARGO_TARGET_DIR") or str(REPO / "target")
     return Path(target) / "release" / "slung"
 
 

@@ -111,7 +111,7 @@ def test_the_former_evaluators_are_this_one():
 def test_a_graph_of_another_form_is_refused(tmp_path):
     # The runtime's fixture has no normalizer and a Tanh head: not an exported slung policy.
     with pytest.raises(ValueError, match="expected the exported form Sub, Div"):
-        policy.read_policy(REPO / "python" / "fixtures" / "mlp48x12.onnx")
+        policy.read_policy(REPO / "crates" / "policy-runtime" / "fixtures" / "mlp48x12.onnx")
     model = onnx.load(str(SHIPPED[0]))
     elu = next(n for n in model.graph.node if n.op_type == "Elu")
     elu.op_type = "Relu"

@@ -33,7 +33,23 @@ impl<'a> Input<'a> {
             values,
         }
     }
-    /// Body-rate input over `values` (`[f_cmd, wx, wy, wz]` per quad).
+    /// Body-rate input over `values` (`[f_cmd, wx, wy, wz]` per quad: collective thrust [N],
+    /// commanded body rates [rad/s, body frame]), tracked by the model's rate controller within
+    /// its motor limits.
+    ///
+    /// ```
+    /// use slung_dynamics::{presets, Input, Integrator, Model, Scratch, State};
+    /// let model = Model::new(&presets::hover1()).unwrap();
+    /// let mut state = State::hover(&model, [0.0, 0.0, 5.0]);
+    /// let mut scratch = Scratch::new(&model);
+    /// // A yaw-rate command at the hover thrust: the quad turns about its thrust axis.
+    /// let values = Input::pack(&model.static_hover_thrusts(), &[[0.0, 0.0, 1.0]]);
+    /// for _ in 0..200 {
+    ///     Integrator::Rk4.step(&model, state.as_mut_slice(), &Input::rates(&values), 5e-3, &mut scratch);
+    /// }
+    /// let w = state.view().quad_angular_velocity(0);
+    /// assert!((w.z - 1.0).abs() < 0.05 && w.x.abs() < 1e-6, "{w}");
+    /// ```
     pub fn rates(values: &'a [f64]) -> Self {
         Self {
             mode: InputMode::Rates,

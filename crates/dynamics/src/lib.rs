@@ -29,6 +29,11 @@
 //! ```
 #![forbid(unsafe_code)]
 
+/// The crate README's examples, run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 mod control;
 mod derivative;
 mod error;
@@ -40,6 +45,10 @@ pub mod presets;
 mod spec;
 mod state;
 mod state_spec;
+
+/// The vector, quaternion and matrix types of this crate's API (`DVec3`, `DQuat`, `DMat3`),
+/// re-exported so an embedding program needs no glam dependency of its own.
+pub use glam;
 
 pub use control::{ActuatorModel, MotorMixer};
 pub use derivative::{derivative, link_tensions, Derived, Scratch};

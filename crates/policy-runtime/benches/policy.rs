@@ -12,7 +12,7 @@ use slung_policy_runtime::Policy;
 fn fixture(name: &str) -> String {
     let crate_dir = std::env::var("CARGO_MANIFEST_DIR")
         .unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").to_owned());
-    format!("{crate_dir}/../../python/fixtures/{name}")
+    format!("{crate_dir}/fixtures/{name}")
 }
 
 fn bench(c: &mut Criterion) {

@@ -28,7 +28,7 @@
 //! ```
 //! use slung_policy_runtime::Policy;
 //!
-//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../python/fixtures/mlp48x12.onnx");
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/mlp48x12.onnx");
 //! let policy = Policy::load(path)?;
 //! policy.expect_sizes(48, 12)?;
 //! assert_eq!(policy.metadata().get("slung.obs_dim").map(String::as_str), Some("48"));
@@ -41,6 +41,11 @@
 //! assert!(actions.iter().all(|a| a.abs() < 1.0)); // the fixture ends in a tanh
 //! # Ok::<(), slung_policy_runtime::PolicyError>(())
 //! ```
+
+/// The crate README's examples, run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -275,6 +280,15 @@ impl Policy {
     /// # Errors
     ///
     /// [`PolicyError::SizeMismatch`], naming the expected and found sizes.
+    ///
+    /// ```
+    /// use slung_policy_runtime::Policy;
+    /// let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/mlp48x12.onnx")).unwrap();
+    /// let policy = Policy::from_bytes(&bytes).unwrap();
+    /// assert!(policy.expect_sizes(48, 12).is_ok());
+    /// let err = policy.expect_sizes(18, 4).unwrap_err().to_string();
+    /// assert!(err.contains("18") && err.contains("48"), "{err}");
+    /// ```
     pub fn expect_sizes(&self, obs_dim: usize, act_dim: usize) -> Result<(), PolicyError> {
         if obs_dim == self.obs_dim && act_dim == self.act_dim {
             Ok(())
@@ -334,6 +348,18 @@ impl Policy {
     /// # Errors
     ///
     /// [`PolicyError::BadSliceLength`] on other lengths; [`PolicyError::Run`] if tract fails.
+    ///
+    /// ```
+    /// use slung_policy_runtime::{Policy, PolicyError};
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/mlp48x12_batch1.onnx");
+    /// let policy = Policy::load(path)?;
+    /// let mut actions = [0.0_f32; 12];
+    /// policy.run_one(&[0.1; 48], &mut actions)?;
+    /// // A row of the wrong length is an error that says which slice and what was expected.
+    /// let err = policy.run_one(&[0.1; 47], &mut actions).unwrap_err();
+    /// assert!(matches!(err, PolicyError::BadSliceLength { what: "obs", len: 47, .. }));
+    /// # Ok::<(), PolicyError>(())
+    /// ```
     pub fn run_one(&self, obs: &[f32], actions: &mut [f32]) -> Result<(), PolicyError> {
         if obs.len() != self.obs_dim {
             return Err(PolicyError::BadSliceLength {

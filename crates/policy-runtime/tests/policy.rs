@@ -1,4 +1,4 @@
-//! Integration tests against the fixtures written by `python/fixtures/make_fixtures.py`.
+//! Integration tests against the fixtures written by `fixtures/make_fixtures.py`.
 
 use std::path::PathBuf;
 
@@ -14,9 +14,7 @@ const TOL: f32 = 1e-5;
 fn fixture(name: &str) -> PathBuf {
     let crate_dir =
         std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into());
-    PathBuf::from(crate_dir)
-        .join("../../python/fixtures")
-        .join(name)
+    PathBuf::from(crate_dir).join("fixtures").join(name)
 }
 
 fn reference() -> Value {

@@ -26,7 +26,7 @@
 //! Modules: `vecenv` (the `VecEnv` class), `snapshot` (the `Snapshot` class), `track` (the
 //! `VecEnv.track` dict), `task` (which task a name or path means), `convert` (numpy arrays in
 //! and zero-copy views out), `guard` (panics caught, a poisoned env refusing use). The Python
-//! signatures are in `crates/python/slung.pyi`.
+//! signatures are in `python/train/slung/slung.pyi`.
 
 mod convert;
 mod guard;
