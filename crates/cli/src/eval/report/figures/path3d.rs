@@ -133,17 +133,20 @@ impl Figure for Path3d<'_> {
             p.scale = 0.85;
             p.into_matrix()
         });
-        // Whole metres on a large chart, tenths on a small one; chart z is −y.
-        let digits = if h > 3.0 { 0 } else { 1 };
-        let fmt = move |v: &f64| format!("{:.*}", digits, v + 0.0);
-        let fmt_y = move |v: &f64| format!("{:.*}", digits, 0.0 - v);
+        // Whole metres on a long axis, tenths on a short one (the vertical axis is often short
+        // on a wide chart: whole metres would repeat labels); chart y is world z, chart z is −y.
+        let digits = |span: f64| if span > 6.0 { 0 } else { 1 };
+        let (dh, dz) = (digits(2.0 * h), digits(b.z.1 - b.z.0));
+        let fmt = move |v: &f64| format!("{:.*}", dh, v + 0.0);
+        let fmt_up = move |v: &f64| format!("{:.*}", dz, v + 0.0);
+        let fmt_y = move |v: &f64| format!("{:.*}", dh, 0.0 - v);
         chart
             .configure_axes()
             .label_style(label())
             .light_grid_style(BLACK.mix(0.06))
             .max_light_lines(2)
             .x_formatter(&fmt)
-            .y_formatter(&fmt)
+            .y_formatter(&fmt_up)
             .z_formatter(&fmt_y)
             .draw()?;
         // Axis names, at the far end of each axis.
