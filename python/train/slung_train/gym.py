@@ -108,6 +108,18 @@ def _checked_obs(obs: np.ndarray) -> np.ndarray:
     return obs
 
 
+
+def _restart(env: Any, seed: int | None) -> None:
+    """(Re)starts `env.raw` for a Gymnasium reset: a new Rust env on `seed`; on the first reset
+    without one, on a seed drawn from `env.np_random`; otherwise a reset of the same streams."""
+    if seed is None and not env._has_reset:
+        seed = int(env.np_random.integers(0, 2**63))
+    if seed is not None:
+        env.raw = slung.VecEnv(seed=seed, **env._make_args)
+    else:
+        env.raw.reset()
+    env._has_reset = True
+
 class SlungVectorEnv(VectorEnv):
     """`num_envs` copies of a slung task as a Gymnasium 1.x `VectorEnv` (`AutoresetMode.SAME_STEP`).
 
@@ -167,13 +179,7 @@ class SlungVectorEnv(VectorEnv):
                 raise TypeError("seed must be one int for all sub-environments (env i uses the stream (seed, i)), got a sequence")
             seed = _rust_seed(seed)
             self._np_random, self._np_random_seed = seeding.np_random(seed)
-        if seed is None and not self._has_reset:
-            seed = int(self.np_random.integers(0, 2**63))
-        if seed is not None:
-            self.raw = slung.VecEnv(seed=seed, **self._make_args)
-        else:
-            self.raw.reset()
-        self._has_reset = True
+        _restart(self, seed)
         return _checked_obs(self.raw.observations().copy()), {}
 
     def step(
@@ -291,13 +297,7 @@ class SlungEnv(gymnasium.Env):
         if seed is not None:
             seed = _rust_seed(seed)
         super().reset(seed=seed)
-        if seed is None and not self._has_reset:
-            seed = int(self.np_random.integers(0, 2**63))
-        if seed is not None:
-            self.raw = slung.VecEnv(seed=seed, **self._make_args)
-        else:
-            self.raw.reset()
-        self._has_reset = True
+        _restart(self, seed)
         self._ended = False
         return _checked_obs(self.raw.observations()[0].copy()), {}
 
