@@ -108,7 +108,6 @@ def _checked_obs(obs: np.ndarray) -> np.ndarray:
     return obs
 
 
-
 def _restart(env: Any, seed: int | None) -> None:
     """(Re)starts `env.raw` for a Gymnasium reset: a new Rust env on `seed`; on the first reset
     without one, on a seed drawn from `env.np_random`; otherwise a reset of the same streams."""
@@ -119,6 +118,7 @@ def _restart(env: Any, seed: int | None) -> None:
     else:
         env.raw.reset()
     env._has_reset = True
+
 
 class SlungVectorEnv(VectorEnv):
     """`num_envs` copies of a slung task as a Gymnasium 1.x `VectorEnv` (`AutoresetMode.SAME_STEP`).
