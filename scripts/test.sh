@@ -13,9 +13,9 @@ echo "== cargo test (the workspace's default members: all crates but crates/pyth
 cargo test --release
 echo "== python: venv + the slung and slung_train packages (maturin develop)"
 venv="$("$here/scripts/build-python.sh" | tail -n 1)"
-# `cargo test` built the `slung` binary for the CLI's integration tests, with the feature set of
-# the test build; building it again with `-p slung-cli` would resolve other features and
-# compile tract a second time.
+# `cargo test` built the `slung` binary for the CLI's integration tests; pytest uses that one
+# (slung-cli asks for the test build's features too, so a plain build would not recompile tract
+# either: docs/compile-time.md).
 export SLUNG_BIN="$CARGO_TARGET_DIR/release/slung"
 [[ -x "$SLUNG_BIN" ]] || cargo build --release --bin slung
 echo "== pytest"
