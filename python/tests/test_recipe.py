@@ -178,6 +178,20 @@ def test_bad_recipes_are_refused_by_name(tmp_path: Path, edit: tuple[str, str], 
         rc.load(str(_write(tmp_path, text)))
 
 
+def test_race_target_rule_takes_the_fastest_candidate_that_is_clean_enough() -> None:
+    def rep(clean: float, crashes: int, first: float | None) -> dict[str, object]:
+        return {"clean_fraction": clean, "crashes": crashes, "first_lap_s": {"median": first}}
+
+    reps = {"safe-slow": rep(1.0, 0, 7.4), "enough-fast": rep(0.95, 3, 6.8), "fastest-unsafe": rep(0.9, 6, 6.6)}
+    pick = lambda rule, names: min(names, key=lambda n: rc.RULES[rule](reps[n]))  # noqa: E731
+    assert pick("race", reps) == "safe-slow"
+    assert pick("race_target", reps) == "enough-fast"
+    # None clean enough: the race order (clean fraction first), not the fastest.
+    assert pick("race_target", ["fastest-unsafe"]) == "fastest-unsafe"
+    reps["less-unsafe"] = rep(0.92, 4, 7.0)
+    assert pick("race_target", ["fastest-unsafe", "less-unsafe"]) == "less-unsafe"
+
+
 def test_shipped_recipes_load() -> None:
     for path in sorted((REPO / "policies" / "recipes").glob("*/recipe.toml")):
         r = rc.load(str(path))

@@ -99,7 +99,9 @@ class Select:
     #: `slung eval --seed`: a validation seed (1000-1999).
     seed: int
     #: "hover": fewest crashes, then smallest median final error; "race": largest clean
-    #: fraction, then fewest crashes, then smallest median first lap.
+    #: fraction, then fewest crashes, then smallest median first lap; "race_target": of the
+    #: candidates with a clean fraction ≥ `RACE_TARGET_CLEAN` (0.95), the smallest median first
+    #: lap; if none has it, the "race" order.
     rule: str
     #: `slung eval --set` overrides of the evaluation (e.g. a finer `sim.substeps`).
     overrides: list[str] = field(default_factory=list)
@@ -344,9 +346,21 @@ def _race_key(rep: dict[str, Any]) -> tuple:
     return (-rep["clean_fraction"], rep["crashes"], first if first is not None else float("inf"))
 
 
+#: The clean fraction the `race_target` rule asks of a candidate before its speed counts (the
+#: issue-23 target for a shipped race policy).
+RACE_TARGET_CLEAN = 0.95
+
+
+def _race_target_key(rep: dict[str, Any]) -> tuple:
+    if rep["clean_fraction"] >= RACE_TARGET_CLEAN:
+        first = (rep.get("first_lap_s") or {}).get("median")
+        return (0, first if first is not None else float("inf"), rep["crashes"])
+    return (1, *_race_key(rep))
+
+
 #: Selection rules: a sort key of a `slung eval --json` report (smallest wins; ties go to the
 #: earlier candidate).
-RULES = {"hover": _hover_key, "race": _race_key}
+RULES = {"hover": _hover_key, "race": _race_key, "race_target": _race_target_key}
 
 
 def slung_binary() -> str:
