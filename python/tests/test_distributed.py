@@ -33,15 +33,16 @@ WORKER = Path(__file__).with_name("distributed_worker.py")
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict[str, Path]:
-    """`offset` and `same`: 2-process runs (one torchrun launch); `one`: the 1-process run."""
+    """`offset` and `same`: 2-process runs (a torchrun launch each); `one`: the 1-process run."""
     root = tmp_path_factory.mktemp("distributed")
     env = {k: v for k, v in os.environ.items() if k not in ("RANK", "WORLD_SIZE", "LOCAL_RANK", "LOCAL_WORLD_SIZE")}
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(Path(distributed.__file__).parents[2]), env.get("PYTHONPATH")]))
     env["OMP_NUM_THREADS"] = "1"
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2", str(WORKER),
-           str(root), *ARGS]
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
+    for run in ("offset", "same"):
+        cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2", str(WORKER),
+               str(root), run, *ARGS]
+        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
     main([*ARGS, "--out", str(root / "one")])
     return {name: root / name for name in ("offset", "same", "one")}
 
