@@ -187,6 +187,30 @@ fn unknown_keys_are_refused_by_name() {
     );
     let e = resolve_task(&f, &[]).unwrap_err().to_string();
     assert!(e.contains("control_hz"), "{e}");
+    // A nested unknown key: named with its full path, and no second, wrong path after it
+    // (toml's own "in `key`" trailer).
+    let f = write(
+        &dir,
+        "t.toml",
+        "extends = \"race1\"\n[task.race.track]\nbogus = 1\n",
+    );
+    let e = resolve_task(&f, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("task.race.track") && e.contains("unknown field `bogus`"),
+        "{e}"
+    );
+    assert!(!e.contains("in `"), "{e}");
+    // Two kinds in one task (an overlay of a race task adding [task.hover]).
+    let f = write(
+        &dir,
+        "k.toml",
+        "extends = \"race1\"\n[task.hover]\ngoal = [0.0, 0.0, 5.0]\n",
+    );
+    let e = resolve_task(&f, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("[task.hover] and [task.race]") && e.contains("exactly one kind"),
+        "{e}"
+    );
     assert!(Override::parse("sim.substeps").is_err());
     assert!(Override::parse("=3").is_err());
 }

@@ -88,10 +88,25 @@ impl TaskConfig {
     /// see [`crate::overlay`]). Unknown keys and keys of the other kind are refused by name;
     /// `source_name` appears in the errors.
     pub fn from_table(table: toml::Table, source_name: &str) -> Result<Self, TaskError> {
+        if let Some(toml::Value::Table(kinds)) = table.get("task") {
+            if kinds.len() > 1 {
+                let names: Vec<String> = kinds.keys().map(|k| format!("[task.{k}]")).collect();
+                return Err(TaskError::parse(
+                    source_name,
+                    format!(
+                        "task: {} given: a task is exactly one kind (hover or race), and an \
+                         overlay cannot change its parent's",
+                        names.join(" and ")
+                    ),
+                ));
+            }
+        }
         let file: TaskFile =
             serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
                 let path = e.path().to_string();
-                let inner = e.into_inner();
+                // The message alone: toml's Display adds an "in `key`" line of its own, whose
+                // path is not the one the error concerns.
+                let inner = e.into_inner().message().to_string();
                 if path == "." || path.is_empty() {
                     TaskError::parse(source_name, inner)
                 } else {
@@ -146,7 +161,7 @@ fn sub_table<T: serde::de::DeserializeOwned>(
 ) -> Result<T, FileError> {
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let path = e.path().to_string();
-        let inner = e.into_inner();
+        let inner = e.into_inner().message().to_string();
         if path == "." || path.is_empty() {
             FileError::Message(format!("{prefix}: {inner}"))
         } else {
