@@ -3,7 +3,7 @@
 # the background (nohup). Iteration counts are the ones the shipped runs actually ran; runs
 # that were stopped by hand at a checkpoint are written here with the count they reached.
 # Each stage's task is an overlay in policies/recipes/ (policies/recipes/README.md).
-# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3|hover3-recipe|race1-recipe]...
+# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3|race1-recipe]...
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -13,16 +13,13 @@ r=policies/recipes  # the task overlays of every stage (policies/recipes/README.
 [[ $# -gt 0 ]] || set -- hover1 hover3 race1 race3
 for what in "$@"; do
   case "$what" in
-    hover1)
+    hover1|hover3)
       # One recipe (policies/recipes/NAME/recipe.toml): unattended, resumable (rerun after a
       # kill), the same policy bit for bit from the same command; its log goes beside the policy.
       train --recipe "$what" --out "runs/recipes/$what" --export "policies/$what.onnx"
       cp "runs/recipes/$what/recipe.log" "policies/$what.recipe.log"
       cp "runs/recipes/$what/recipe_log.json" "policies/$what.recipe_log.json" ;;
-    hover3)
-      # The shipped hover3 (10 ms step, built-in reward); its recipe is hover3-recipe.
-      train --task "$r/hover3/builtin.toml" --iterations 1000 "${common[@]}" --out runs/hover3-a --export policies/hover3.onnx ;;
-    hover3-recipe|race1-recipe)
+    race1-recipe)
       # Recipes not yet shipped (policies/recipes/NAME/recipe.toml; what they reach so far is in
       # policies/README.md): the policy goes to runs/recipes/NAME/policy.onnx.
       p="${what%-recipe}"
@@ -92,6 +89,6 @@ for what in "$@"; do
       TAG=q SEED_BASE=6000 CRITIC=runs/race3an-03/model_400.pt PLAN_EXTRA="--plan-task $r/race3/cont2.toml" scripts/race3-prev-dagger.sh 0 4
       cp runs/pa/qs5.onnx policies/checkpoints/race3-qs5.onnx
       OUT=policies/race3.onnx scripts/race3-es.sh ;;
-    *) echo "unknown policy $what (hover1, hover3, race1, race3, hover3-recipe, race1-recipe)" >&2; exit 2 ;;
+    *) echo "unknown policy $what (hover1, hover3, race1, race3, race1-recipe)" >&2; exit 2 ;;
   esac
 done
