@@ -102,17 +102,7 @@ impl TaskConfig {
             }
         }
         let file: TaskFile =
-            serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-                let path = e.path().to_string();
-                // The message alone: toml's Display adds an "in `key`" line of its own, whose
-                // path is not the one the error concerns.
-                let inner = e.into_inner().message().to_string();
-                if path == "." || path.is_empty() {
-                    TaskError::parse(source_name, inner)
-                } else {
-                    TaskError::parse(source_name, format!("{path}: {inner}"))
-                }
-            })?;
+            deserialize_table(table, "").map_err(|m| TaskError::parse(source_name, m))?;
         file.into_config().map_err(|e| match e {
             FileError::NotForKind { field, kind } => TaskError::NotForKind {
                 source_name: source_name.to_string(),
@@ -155,19 +145,34 @@ enum FileError {
     Message(String),
 }
 
+/// Deserializes `table`; an error reads `prefix.path: message` (the parts that are not empty).
+/// The message alone: toml's Display adds an "in `key`" line of its own, whose path is not the
+/// one the error concerns.
+fn deserialize_table<T: serde::de::DeserializeOwned>(
+    table: toml::Table,
+    prefix: &str,
+) -> Result<T, String> {
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner().message().to_string();
+        let at = match (prefix, path.as_str()) {
+            (p, "." | "") => p.to_string(),
+            ("", q) => q.to_string(),
+            (p, q) => format!("{p}.{q}"),
+        };
+        if at.is_empty() {
+            inner
+        } else {
+            format!("{at}: {inner}")
+        }
+    })
+}
+
 fn sub_table<T: serde::de::DeserializeOwned>(
     table: toml::Table,
     prefix: &str,
 ) -> Result<T, FileError> {
-    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner().message().to_string();
-        if path == "." || path.is_empty() {
-            FileError::Message(format!("{prefix}: {inner}"))
-        } else {
-            FileError::Message(format!("{prefix}.{path}: {inner}"))
-        }
-    })
+    deserialize_table(table, prefix).map_err(FileError::Message)
 }
 
 impl TaskFile {
