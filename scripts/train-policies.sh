@@ -3,7 +3,7 @@
 # the background (nohup). Iteration counts are the ones the shipped runs actually ran; runs
 # that were stopped by hand at a checkpoint are written here with the count they reached.
 # Each stage's task is an overlay in policies/recipes/ (policies/recipes/README.md).
-# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3|race1-recipe]...
+# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3|race1-recipe|race3-recipe]...
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -19,7 +19,7 @@ for what in "$@"; do
       train --recipe "$what" --out "runs/recipes/$what" --export "policies/$what.onnx"
       cp "runs/recipes/$what/recipe.log" "policies/$what.recipe.log"
       cp "runs/recipes/$what/recipe_log.json" "policies/$what.recipe_log.json" ;;
-    race1-recipe)
+    race1-recipe|race3-recipe)
       # Recipes not yet shipped (policies/recipes/NAME/recipe.toml; what they reach so far is in
       # policies/README.md): the policy goes to runs/recipes/NAME/policy.onnx.
       p="${what%-recipe}"
@@ -89,6 +89,6 @@ for what in "$@"; do
       TAG=q SEED_BASE=6000 CRITIC=runs/race3an-03/model_400.pt PLAN_EXTRA="--plan-task $r/race3/cont2.toml" scripts/race3-prev-dagger.sh 0 4
       cp runs/pa/qs5.onnx policies/checkpoints/race3-qs5.onnx
       OUT=policies/race3.onnx scripts/race3-es.sh ;;
-    *) echo "unknown policy $what (hover1, hover3, race1, race3, race1-recipe)" >&2; exit 2 ;;
+    *) echo "unknown policy $what (hover1, hover3, race1, race3, race1-recipe, race3-recipe)" >&2; exit 2 ;;
   esac
 done
