@@ -87,9 +87,12 @@ fn time_per_call(seconds: f64, mut f: impl FnMut()) -> f64 {
 
 fn dynamics(args: DynArgs, quiet: bool) -> Result<()> {
     let mut rows = Vec::new();
-    println!(
+    outln!(
         "{:>4} {:>14} {:>14} {:>16}",
-        "n", "ns/eval", "evals/s", "ns/RK4 step"
+        "n",
+        "ns/eval",
+        "evals/s",
+        "ns/RK4 step"
     );
     let sizes = [1usize, 3, 6, 12];
     let mut progress = Progress::new("bench dynamics", 2 * sizes.len() as u64, "figures", quiet);
@@ -133,7 +136,7 @@ fn dynamics(args: DynArgs, quiet: bool) -> Result<()> {
         });
     }
     progress.finish();
-    println!(
+    outln!(
         "(f64, one thread, rates input incl. controller and mixer; best batch of repeated runs)"
     );
     if let Some(p) = args.json {
@@ -212,7 +215,7 @@ fn env(args: EnvArgs, quiet: bool) -> Result<()> {
         substeps,
         wall_s: secs,
     };
-    println!(
+    outln!(
         "{}: {} envs, {} threads: {:.0} env steps/s, {:.0} simulated s/s (control dt {} s, {} RK4 substeps)",
         out.task, out.envs, out.threads, out.env_steps_per_s, out.sim_seconds_per_s, dt, substeps
     );

@@ -1,5 +1,15 @@
 //! The `slung` command line: `sim`, `eval`, `bench`, `train`, `policy-run`.
 
+/// `println!` that never panics: a closed stdout (`slung eval … | head -1`) ends the printing,
+/// not the run, so what `--json` and `--report` write is still written and the exit status is
+/// the run's.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
 mod bench;
 mod eval;
 mod policy_run;

@@ -78,8 +78,8 @@ impl Progress {
     /// Prints `line` on stdout without tearing the bar.
     pub fn println(&self, line: &str) {
         match &self.kind {
-            Kind::Bar(b) => b.suspend(|| println!("{line}")),
-            _ => println!("{line}"),
+            Kind::Bar(b) => b.suspend(|| outln!("{line}")),
+            _ => outln!("{line}"),
         }
     }
 

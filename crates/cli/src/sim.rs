@@ -235,6 +235,6 @@ pub fn run(args: SimArgs) -> Result<()> {
     if let (Some(path), Some(c)) = (&args.out, csv) {
         crate::write_atomic(path, c.as_bytes())?;
     }
-    println!("{}", serde_json::to_string_pretty(&out)?);
+    outln!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())
 }

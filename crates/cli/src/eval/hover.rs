@@ -133,16 +133,26 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         run: RunInfo::new(args, max_steps, dt),
         per_episode,
     };
-    println!(
+    outln!(
         "policy {}  task {} (n = {})  {} episodes of {:.1} s  seed {}",
-        out.run.policy, out.task, n_quads, n, out.run.episode_seconds, out.run.seed
+        out.run.policy,
+        out.task,
+        n_quads,
+        n,
+        out.run.episode_seconds,
+        out.run.seed
     );
-    println!(
+    outln!(
         "{:>7} {:>10} {:>10} {:>16} {:>18} {:>10}",
-        "episode", "end", "length s", "final error m", "final speed m/s", "return"
+        "episode",
+        "end",
+        "length s",
+        "final error m",
+        "final speed m/s",
+        "return"
     );
     for e in &out.per_episode {
-        println!(
+        outln!(
             "{:>7} {:>10} {:>10.2} {:>16} {:>18} {:>10.1}",
             e.episode,
             e.termination.as_deref().unwrap_or("time"),
@@ -152,7 +162,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             e.episode_return
         );
     }
-    println!(
+    outln!(
         "summary: crashes {}/{}  final position error median {} (p10 {}, p90 {}) mean {} max {} m  final speed median {} mean {} max {} m/s  return mean {:.1}",
         out.crashes,
         out.episodes,
@@ -166,7 +176,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         fmt_opt(out.final_speed_mps.max, 3),
         out.episode_return.mean
     );
-    println!(
+    outln!(
         "(final values are averaged over the last {:.1} s of each episode that did not end early)",
         window as f64 * dt
     );

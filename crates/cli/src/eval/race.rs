@@ -172,13 +172,27 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         run: RunInfo::new(args, max_steps, dt),
         per_episode: per,
     };
-    println!(
+    outln!(
         "policy {}  task {} (track {}, n = {})  {} episodes of {:.1} s  seed {}",
-        out.run.policy, out.task, out.track, n_quads, n, out.run.episode_seconds, out.run.seed
+        out.run.policy,
+        out.task,
+        out.track,
+        n_quads,
+        n,
+        out.run.episode_seconds,
+        out.run.seed
     );
-    println!(
+    outln!(
         "{:>7} {:>5} {:>6} {:>11} {:>22} {:>9} {:>9} {:>6} {:>6}  laps (s)",
-        "episode", "laps", "gates", "first lap s", "end", "max m/s", "length s", "prox", "q-gate"
+        "episode",
+        "laps",
+        "gates",
+        "first lap s",
+        "end",
+        "max m/s",
+        "length s",
+        "prox",
+        "q-gate"
     );
     for e in &out.per_episode {
         let end = match (&e.termination, e.crash_position, e.impact_speed_mps) {
@@ -189,7 +203,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             _ => "time".into(),
         };
         let laps: Vec<String> = e.lap_times_s.iter().map(|t| format!("{t:.2}")).collect();
-        println!(
+        outln!(
             "{:>7} {:>5} {:>6} {:>11} {:>22} {:>9.1} {:>9.2} {:>6} {:>6}  {}",
             e.episode,
             e.laps,
@@ -203,7 +217,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             laps.join(" ")
         );
     }
-    println!(
+    outln!(
         "summary: crashes {}/{} (ground {}, wall {}, gate {})  laps {}  clean (≥3 laps, no crash) {}/{} = {:.3}",
         out.crashes,
         out.episodes,
@@ -219,7 +233,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         ("first lap from rest", &out.first_lap_s),
         ("flying lap", &out.lap_time_s),
     ] {
-        println!(
+        outln!(
             "  {what:<19} median {} s  p10 {}  p90 {}  best {}  mean {}  ({} laps)",
             fmt_opt(s.spread.median, 3),
             fmt_opt(s.spread.p10, 3),
@@ -229,7 +243,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
             s.spread.count
         );
     }
-    println!("  max speed {:.1} m/s", out.max_speed_mps);
+    outln!("  max speed {:.1} m/s", out.max_speed_mps);
     let json = write_summary(args, &out)?;
     let input = recording.as_ref().map(|recording| ReportInput {
         summary_json: &json,
