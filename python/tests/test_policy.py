@@ -46,6 +46,49 @@ def _float64_forward(path, obs: np.ndarray) -> np.ndarray:
     return x
 
 
+def _rounding_scale(path, obs: np.ndarray) -> np.ndarray:
+    """Per output, the float64 forward of |normalized obs| through |weights| and |biases| (ELU is
+    1-Lipschitz): the size of the sums whose float32 rounding the outputs carry (their worst
+    case is several epsilons of it; the shipped policies' differences are below 0.15)."""
+    model = onnx.load(str(path))
+    inits = {i.name: np.abs(numpy_helper.to_array(i).astype(np.float64)) for i in model.graph.initializer}
+    raw = {i.name: numpy_helper.to_array(i).astype(np.float64) for i in model.graph.initializer}
+    x = obs.astype(np.float64)
+    for node in model.graph.node:
+        if node.op_type == "Sub":
+            x = x - raw[node.input[1]]
+        elif node.op_type == "Div":
+            x = np.abs(x / raw[node.input[1]])
+        elif node.op_type == "Gemm":
+            x = x @ inits[node.input[1]].T + inits[node.input[2]]
+    return x
+
+
+def _assert_float32_close(got: np.ndarray, want: np.ndarray, path, obs: np.ndarray) -> None:
+    """`got` equals `want` up to float32 rounding: within one float32 epsilon of the rounding
+    scale, plus 1e-6. (A fixed tolerance fails on large inputs: hover3's policy of session 25
+    differs from float64 by 1.8e-5 at -0.474 on a row of observations 50 sigma out.)"""
+    tol = np.finfo(np.float32).eps * _rounding_scale(path, obs) + 1e-6
+    err = np.abs(got.astype(np.float64) - want.astype(np.float64))
+    worst = np.unravel_index(np.argmax(err / tol), err.shape)
+    assert np.all(err <= tol), f"{path.name}: {err[worst]:.3g} at {worst}, tolerance {tol[worst]:.3g}"
+
+
+def test_the_rounding_tolerance_fails_a_wrong_graph():
+    """The tolerance above catches an error far smaller than any wrong operation: the first
+    layer's weights rounded to float16 (a relative error of at most 4.9e-4 each)."""
+    path = SHIPPED[1]
+    obs = _observations(policy.OnnxPolicy(path).obs_dim)
+    model = onnx.load(str(path))
+    gemm = next(n for n in model.graph.node if n.op_type == "Gemm")
+    init = next(i for i in model.graph.initializer if i.name == gemm.input[1])
+    w = numpy_helper.to_array(init).astype(np.float16).astype(np.float32)
+    init.CopyFrom(numpy_helper.from_array(w, init.name))
+    wrong = ReferenceEvaluator(model).run(None, {"obs": obs})[0]
+    with pytest.raises(AssertionError):
+        _assert_float32_close(wrong, _float64_forward(path, obs), path, obs)
+
+
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_the_evaluator_computes_the_exported_graph(path):
     pol = policy.OnnxPolicy(path)
@@ -53,8 +96,8 @@ def test_the_evaluator_computes_the_exported_graph(path):
     got = pol(obs)
     assert got.dtype == np.float32 and got.shape == (len(obs), pol.act_dim)
     # float32 rounding only: against float64 maths and onnx's own evaluator of the graph.
-    np.testing.assert_allclose(got, _float64_forward(path, obs), rtol=1e-5, atol=1e-5)
-    np.testing.assert_allclose(got, ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0], rtol=1e-5, atol=1e-5)
+    _assert_float32_close(got, _float64_forward(path, obs), path, obs)
+    _assert_float32_close(got, ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0], path, obs)
     # The metadata comes with it.
     assert pol.task_name == path.stem and "[" in pol.task_spec
 
@@ -66,7 +109,7 @@ def test_the_evaluator_matches_the_rust_runtime(path, tmp_path):
     obs = _observations(pol.obs_dim, seed=1)
     np.save(tmp_path / "obs.npy", obs)
     want = rust_actions(path, tmp_path / "obs.npy")
-    np.testing.assert_allclose(pol(obs), want, rtol=1e-5, atol=1e-5)
+    _assert_float32_close(pol(obs), want, path, obs)
 
 
 def test_rows_are_independent_and_the_batch_shape_is_free():
