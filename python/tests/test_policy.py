@@ -27,40 +27,27 @@ def _observations(obs_dim: int, rows: int = 32, seed: int = 0) -> np.ndarray:
     return obs
 
 
-def _float64_forward(path, obs: np.ndarray) -> np.ndarray:
-    """The exported graph in float64, from its raw initializers (Sub, Div, Gemm transB=1, Elu)."""
+def _float64_forward(path, obs: np.ndarray, magnitudes: bool = False) -> np.ndarray:
+    """The exported graph in float64, from its raw initializers (Sub, Div, Gemm transB=1, Elu).
+    With `magnitudes`, |normalized obs| through |weights| and |biases| instead, ELU (1-Lipschitz)
+    left out: per output, the size of the sums whose float32 rounding the outputs carry (their
+    worst case is several epsilons of it; the shipped policies' differences are below 0.15)."""
     model = onnx.load(str(path))
     inits = {i.name: numpy_helper.to_array(i).astype(np.float64) for i in model.graph.initializer}
+    size = np.abs if magnitudes else (lambda v: v)
     x = obs.astype(np.float64)
     for node in model.graph.node:
         if node.op_type == "Sub":
             x = x - inits[node.input[1]]
         elif node.op_type == "Div":
-            x = x / inits[node.input[1]]
+            x = size(x / inits[node.input[1]])
         elif node.op_type == "Gemm":
-            x = x @ inits[node.input[1]].T + inits[node.input[2]]
+            x = x @ size(inits[node.input[1]]).T + size(inits[node.input[2]])
         elif node.op_type == "Elu":
-            x = np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))
+            if not magnitudes:
+                x = np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))
         else:
             raise AssertionError(f"unexpected node {node.op_type}")
-    return x
-
-
-def _rounding_scale(path, obs: np.ndarray) -> np.ndarray:
-    """Per output, the float64 forward of |normalized obs| through |weights| and |biases| (ELU is
-    1-Lipschitz): the size of the sums whose float32 rounding the outputs carry (their worst
-    case is several epsilons of it; the shipped policies' differences are below 0.15)."""
-    model = onnx.load(str(path))
-    inits = {i.name: np.abs(numpy_helper.to_array(i).astype(np.float64)) for i in model.graph.initializer}
-    raw = {i.name: numpy_helper.to_array(i).astype(np.float64) for i in model.graph.initializer}
-    x = obs.astype(np.float64)
-    for node in model.graph.node:
-        if node.op_type == "Sub":
-            x = x - raw[node.input[1]]
-        elif node.op_type == "Div":
-            x = np.abs(x / raw[node.input[1]])
-        elif node.op_type == "Gemm":
-            x = x @ inits[node.input[1]].T + inits[node.input[2]]
     return x
 
 
@@ -68,7 +55,7 @@ def _assert_float32_close(got: np.ndarray, want: np.ndarray, path, obs: np.ndarr
     """`got` equals `want` up to float32 rounding: within one float32 epsilon of the rounding
     scale, plus 1e-6. (A fixed tolerance fails on large inputs: hover3's policy of session 25
     differs from float64 by 1.8e-5 at -0.474 on a row of observations 50 sigma out.)"""
-    tol = np.finfo(np.float32).eps * _rounding_scale(path, obs) + 1e-6
+    tol = np.finfo(np.float32).eps * _float64_forward(path, obs, magnitudes=True) + 1e-6
     err = np.abs(got.astype(np.float64) - want.astype(np.float64))
     worst = np.unravel_index(np.argmax(err / tol), err.shape)
     assert np.all(err <= tol), f"{path.name}: {err[worst]:.3g} at {worst}, tolerance {tol[worst]:.3g}"
