@@ -151,3 +151,23 @@ def test_train_openings_make_a_near_miss_a_crash(tmp_path):
         flights[openings] = es.fly(pop, pop.theta0[None], env, starts, 1.0)
     assert not flights["eval"]["crashed"].any() and (flights["eval"]["gates"] >= 1).all()
     assert flights["train"]["crashed"].all() and (flights["train"]["gates"] == 0).all()
+
+
+def test_an_export_lost_to_a_kill_is_written_on_resume(tmp_path):
+    """A kill between saving a generation's state and exporting its weights: the rerun
+    exports them before going on (a recipe's candidates are those exports)."""
+    common = ["--population", "2", "--starts", "1", "--seconds", "0.3", "--export-every", "2"]
+    out = tmp_path / "run"
+    es.main([RACE3, "--out", str(out), "--generations", "2", *common])
+    first = es.Population(str(out / "es_2.onnx")).theta0
+    (out / "es_2.onnx").unlink()
+    es.main([RACE3, "--out", str(out), "--generations", "2", *common])
+    np.testing.assert_array_equal(es.Population(str(out / "es_2.onnx")).theta0, first)
+
+
+def test_resuming_from_another_starting_policy_is_refused(tmp_path):
+    common = ["--population", "2", "--starts", "1", "--seconds", "0.3", "--export-every", "1"]
+    out = tmp_path / "run"
+    es.main([RACE3, "--out", str(out), "--generations", "1", *common])
+    with pytest.raises(SystemExit, match="another starting policy"):
+        es.main([str(out / "es_1.onnx"), "--out", str(out), "--generations", "2", *common])

@@ -5,6 +5,7 @@ only; bad recipes are refused naming the field."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -14,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -57,6 +59,35 @@ rule = "hover"
 episodes = 3
 seed = 1000
 stages = ["b", "c"]
+"""
+
+#: A short race stage, its selection, then an ES stage (`[es]`) and the selection among the pick
+#: and the ES exports.
+SHORT_ES = """\
+description = "test: a short race stage, then ES"
+budget_s = 120
+segment = 2
+[defaults]
+envs = 8
+steps-per-env = 8
+epochs = 1
+mini-batches = 2
+threads = 1
+hidden = [16, 16]
+[[stage]]
+name = "a"
+task = "race1"
+iterations = 2
+[select]
+rule = "race"
+episodes = 2
+seed = 1000
+stages = ["a"]
+[es]
+generations = 6
+every = 2
+seed = 5
+options = { population = 2, starts = 2, seconds = 0.5, sigma = 0.05 }
 """
 
 
@@ -196,3 +227,83 @@ def test_shipped_recipes_load() -> None:
     for path in sorted((REPO / "policies" / "recipes").glob("*/recipe.toml")):
         r = rc.load(str(path))
         assert r.select.seed in rc.VALIDATION_SEEDS
+
+
+def _es_fingerprint(out: Path) -> dict[str, object]:
+    """The ES stage's state (normalized weights, Adam moments) and every export's weights."""
+    from slung_train.es import Population
+
+    st = np.load(out / "es" / "state.npz")
+    fp: dict[str, object] = {k: st[k].copy() for k in ("z", "m1", "m2", "generation")}
+    for onnx in sorted((out / "es").glob("es_*.onnx")):
+        fp[onnx.name] = Population(str(onnx)).theta0
+    fp["policy"] = Population(str(out / "policy.onnx")).theta0
+    return fp
+
+
+def _same_es(a: dict[str, object], b: dict[str, object]) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+@pytest.fixture(scope="module")
+def reference_es(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, object]]:
+    if not slung_bin().is_file():
+        pytest.skip(f"no slung binary at {slung_bin()}")
+    tmp = tmp_path_factory.mktemp("recipe_es")
+    recipe = _write(tmp, SHORT_ES)
+    _run(recipe, tmp / "ref")
+    return recipe, _es_fingerprint(tmp / "ref")
+
+
+def test_es_stage_searches_the_pick_and_selects_among_its_exports(reference_es: tuple[Path, dict[str, object]]) -> None:
+    recipe, ref = reference_es
+    out = recipe.parent / "ref"
+    assert sorted(p.name for p in (out / "es").glob("es_*.onnx")) == ["es_2.onnx", "es_4.onnx", "es_6.onnx"]
+    assert np.abs(ref["z"]).max() > 0  # the search moved the weights
+    log = json.loads((out / "recipe_log.json").read_text())
+    rows = log["es"]["select"]["candidates"]
+    assert [(r["stage"], r["iteration"]) for r in rows] == [("a", 1), ("es", 2), ("es", 4), ("es", 6)]
+    assert log["es"]["generations"] == 6 and log["es"]["init"] == {"stage": "a", "iteration": 1}
+    chosen = log["es"]["select"]["chosen"]
+    picked = out / ("select/a_1.onnx" if chosen["stage"] == "a" else f"es/es_{chosen['iteration']}.onnx")
+    assert (out / "policy.onnx").read_bytes() == picked.read_bytes()
+    # The ES flights started from validation seeds only: 1000 + generation.
+    assert json.loads((out / "es" / "config.json").read_text())["start_seed"] == 1000
+
+
+def test_es_stage_killed_and_rerun_gives_the_uninterrupted_result(
+    reference_es: tuple[Path, dict[str, object]], tmp_path: Path
+) -> None:
+    recipe, ref = reference_es
+    out = tmp_path / "run"
+    proc = subprocess.Popen(_cmd(recipe, out), env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.monotonic()
+    while not (out / "es" / "state.npz").exists() and proc.poll() is None and time.monotonic() - t0 < 300:
+        time.sleep(0.002)
+    killed = proc.poll() is None
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert killed, "the recipe ended before the ES stage saved its first state"
+    _run(recipe, out)
+    _same_es(ref, _es_fingerprint(out))
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("sigma = 0.05", "sigma = 0.05, start-seed = 1998"), "must be validation seeds"),
+        (("sigma = 0.05", "sigma = 0.05, start-seed = 10000"), "must be validation seeds"),
+        (("population = 2", "population = 3"), "population must be an even number"),
+        (("sigma = 0.05", "sigmaa = 0.05"), "`sigmaa` is not an ES setting"),
+        (("sigma = 0.05", 'sigma = "big"'), "`sigma` must be float"),
+        (("every = 2", "every = 7"), "`every` must be a whole number in 1..generations"),
+        (("seed = 5", "seed = 5\nfoo = 1"), "unknown field `foo`"),
+    ],
+)
+def test_bad_es_stages_are_refused_by_name(tmp_path: Path, edit: tuple[str, str], message: str) -> None:
+    text = SHORT_ES.replace(*edit)
+    assert text != SHORT_ES
+    with pytest.raises(rc.RecipeError, match=re.escape(message)):
+        rc.load(str(_write(tmp_path, text)))

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import hashlib
 import json
 import math
 import os
@@ -241,11 +242,16 @@ def main(argv: list[str] | None = None) -> dict:
     mask = pop.mask(cfg.layers)
     n = pop.theta0.size
     state_path = out / "state.npz"
+    init_digest = hashlib.sha256(pop.theta0.tobytes() + pop.mean.tobytes() + pop.denom.tobytes()).hexdigest()
     z, m1, m2, gen = np.zeros(n), np.zeros(n), np.zeros(n), 0
     if state_path.exists():
         st = np.load(state_path)
         if st["z"].shape != (n,):
             raise SystemExit(f"{state_path}: {st['z'].shape[0]} weights, {args.init} has {n}")
+        if "init_sha256" in st.files and str(st["init_sha256"]) != init_digest:
+            raise SystemExit(f"{state_path}: written from another starting policy than {args.init} (its weights' "
+                             f"sha256 {str(st['init_sha256'])[:12]}…, this one's {init_digest[:12]}…): "
+                             f"remove {out} to start over")
         z, m1, m2, gen = st["z"], st["m1"], st["m2"], int(st["generation"])
         print(f"resuming {out} at generation {gen}", flush=True)
     with open(out / "config.json", "w") as fh:
@@ -254,6 +260,15 @@ def main(argv: list[str] | None = None) -> dict:
     pairs = cfg.population // 2
     members = 1 + cfg.population
     summary: dict = {}
+
+    def export_due() -> None:
+        """Exports the current weights if this generation is due one (also on a resume that
+        was killed between saving the state and exporting)."""
+        path = out / f"es_{gen}.onnx"
+        if gen > 0 and (gen % args.export_every == 0 or gen == args.generations) and not path.exists():
+            export(pop, args.init, pop.theta0 + pop.scale * z.astype(np.float32), path, command, gen)
+
+    export_due()
     with spec as task, open(out / "log.jsonl", "a") as log:
         env = slung.VecEnv(task, num_envs=members * cfg.starts, seed=0, threads=1, mode="eval", auto_reset=False)
         if (env.num_obs, env.num_actions) != (pop.obs_dim, pop.act_dim):
@@ -296,10 +311,8 @@ def main(argv: list[str] | None = None) -> dict:
             log.write(json.dumps(summary) + "\n")
             log.flush()
             print(json.dumps(summary), flush=True)
-            _save_state(state_path, z=z, m1=m1, m2=m2, generation=np.array(gen))
-            if gen % args.export_every == 0 or gen == args.generations:
-                export(pop, args.init, pop.theta0 + pop.scale * z.astype(np.float32), out / f"es_{gen}.onnx",
-                       command, gen)
+            _save_state(state_path, z=z, m1=m1, m2=m2, generation=np.array(gen), init_sha256=np.array(init_digest))
+            export_due()
     return summary
 
 

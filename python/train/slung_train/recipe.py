@@ -9,7 +9,10 @@ lists PPO stages, each a task (an overlay, relative to the recipe's directory, o
 name), a start (`scratch`, an earlier stage to resume, or `init:STAGE` to warm-start from) and
 the options of `python -m slung_train.train`; then a selection rule that evaluates candidate
 checkpoints with `slung eval` on validation seeds (1000-1999, the only eval seeds selection may
-fly) and picks one; the pick is exported as the recipe's policy.
+fly) and picks one; optionally an ES stage (`[es]`, `python -m slung_train.es`) then searches the
+pick's weights, scored on validation starts only, and the same selection picks among the pick and
+the ES exports; the pick is exported as the recipe's policy. The file format is
+`slung_train.recipe_file`.
 
 **Segments.** A stage runs as segments of `segment` iterations, each one `python -m
 slung_train.train --resume` call from the previous segment's checkpoint, with the seed
@@ -18,6 +21,8 @@ an uninterrupted run and one killed at any point and restarted run the same call
 inputs: the second gives the same checkpoints and the same policy bit for bit, and a kill loses
 at most the segment it interrupted. A segment is done when its last checkpoint exists
 (checkpoints are written atomically); the selection's evaluations are kept as JSON and reused.
+The ES stage saves its state every generation and resumes from it (a kill loses at most one
+generation); it is as deterministic as the PPO stages.
 
 **Log.** `OUT/recipe_log.json` holds, per stage, the wall time and where a PPO iteration spent it
 (env step, policy inference and rollout bookkeeping, update), the selection's table and the
@@ -35,332 +40,36 @@ import shutil
 import subprocess
 import sys
 import time
-import tomllib
 import traceback
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from slung_train.checkpoint import atomic_write_text
 from slung_train.train import cli as train_cli
 
-#: The repository root (recipes named by policy live in `policies/recipes/NAME/recipe.toml`).
-ROOT = Path(os.environ.get("SLUNG_ROOT") or Path(__file__).resolve().parents[3])
-#: Eval start seeds that selection may fly (`slung eval --seed`): the validation seeds.
-VALIDATION_SEEDS = range(1000, 2000)
-#: Train options the runner sets itself: a recipe that names one is refused.
-RUNNER_OPTIONS = {"recipe", "task", "iterations", "out", "resume", "init-from", "seed", "save-interval", "export", "no-export"}
-#: Options that belong to a stage's first segment only (its start), dropped when a segment
-#: resumes the stage's own previous one.
-FIRST_SEGMENT_OPTIONS = {"reset-std", "grow-obs", "critic-warmup", "critic-warmup-lr"}
-#: Options a recipe may not use: each segment would re-anchor to its own start.
-REFUSED_OPTIONS = {"anchor-coef": "each segment would anchor to its own start, not the stage's"}
-#: Options whose value is a file: a relative path is taken relative to the recipe's directory.
-PATH_OPTIONS = {"demo"}
-#: A checkpoint interval no segment reaches: checkpoints are written only at a segment's end
-#: (and rsl-rl's iteration 0, which is also kept).
-NO_INTERMEDIATE_SAVES = 1_000_000_000
-
-
-class RecipeError(ValueError):
-    """A recipe file that cannot be run; the message names the file and the field."""
-
-
-@dataclass(frozen=True)
-class Stage:
-    """One PPO stage of a recipe."""
-
-    #: Name: the stage's run directory `OUT/NAME`, and how later stages refer to it.
-    name: str
-    #: Task: a path relative to the recipe's directory (made absolute) or a built-in name.
-    task: str
-    #: "scratch", the name of an earlier stage (resume it: weights, optimizer, iteration count),
-    #: or "init:NAME" (warm start from it: weights and normalizers; iterations count from 0).
-    start: str
-    #: PPO iterations of this stage.
-    iterations: int
-    #: Seed of the first segment; segment k uses `seed + k`.
-    seed: int
-    #: `python -m slung_train.train` options (flag name without `--` → value).
-    options: dict[str, Any]
-
-
-@dataclass(frozen=True)
-class Select:
-    """How the recipe picks its policy among the checkpoints of some stages."""
-
-    #: Stages whose segment-end checkpoints are candidates (with `every`: those whose iteration
-    #: within the stage is a multiple of it, and always the stage's last).
-    stages: list[str]
-    #: Candidate spacing in iterations (a multiple of the recipe's `segment`).
-    every: int
-    #: Episodes per candidate evaluation.
-    episodes: int
-    #: `slung eval --seed`: a validation seed (1000-1999).
-    seed: int
-    #: "hover": fewest crashes, then smallest median final error; "race": largest clean
-    #: fraction, then fewest crashes, then smallest median first lap; "race_target": of the
-    #: candidates with a clean fraction ≥ `RACE_TARGET_CLEAN` (0.95), the smallest median first
-    #: lap; if none has it, the "race" order.
-    rule: str
-    #: `slung eval --set` overrides of the evaluation (e.g. a finer `sim.substeps`).
-    overrides: list[str] = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class Recipe:
-    """A parsed and checked recipe."""
-
-    path: Path
-    description: str
-    #: The wall-time budget of the whole recipe on a 2-core machine [s]; reported against.
-    budget_s: float
-    #: Iterations per segment: the checkpoint interval, and the most a kill loses.
-    segment: int
-    stages: list[Stage]
-    select: Select
-
-
-def _expect(cond: bool, where: str, msg: str) -> None:
-    if not cond:
-        raise RecipeError(f"{where}: {msg}")
-
-
-def _table(raw: dict[str, Any], allowed: set[str], where: str) -> None:
-    for key in raw:
-        _expect(key in allowed, where, f"unknown field `{key}` (allowed: {', '.join(sorted(allowed))})")
-
-
-def _train_actions() -> dict[str, argparse.Action]:
-    parser = train_cli.build_parser()
-    return {a.option_strings[0][2:]: a for a in parser._actions if a.option_strings and a.option_strings[0].startswith("--")}
-
-
-def option_args(options: dict[str, Any], where: str) -> list[str]:
-    """The command-line arguments of train `options` (flag → value): `true` gives the bare flag,
-    a list gives the flag's values (or, for a repeatable flag such as `set`, the flag once per
-    value). Raises `RecipeError` naming an unknown or misused flag."""
-    actions = _train_actions()
-    argv: list[str] = []
-    for key, value in options.items():
-        _expect(key in actions, where, f"`{key}` is not an option of python -m slung_train.train")
-        _expect(key not in RUNNER_OPTIONS, where, f"`{key}` is set by the recipe runner, not in options")
-        _expect(key not in REFUSED_OPTIONS, where, f"`{key}` cannot be used in a recipe: {REFUSED_OPTIONS.get(key)}")
-        action = actions[key]
-        flag = f"--{key}"
-        if action.nargs == 0:
-            _expect(value is True, where, f"`{key}` is a switch: write `{key} = true` or leave it out")
-            argv.append(flag)
-        elif isinstance(action, argparse._AppendAction):
-            values = value if isinstance(value, list) else [value]
-            for v in values:
-                argv += [flag, str(v)]
-        elif isinstance(value, list):
-            _expect(action.nargs in ("+", "*"), where, f"`{key}` takes one value, not a list")
-            argv += [flag, *(str(v) for v in value)]
-        else:
-            _expect(not isinstance(value, (dict, bool)), where, f"`{key}` takes a value, got {value!r}")
-            argv += [flag, str(value)]
-    return argv
-
-
-def merge_options(defaults: dict[str, Any], own: dict[str, Any], base: Path) -> dict[str, Any]:
-    """A stage's options: its own over the recipe's `[defaults]`, except that the `set`
-    overrides of both apply (the defaults' first); file options (`PATH_OPTIONS`) made absolute
-    against the recipe's directory `base`."""
-    if not isinstance(own, dict):
-        raise RecipeError(f"options must be a table, got {own!r}")
-    merged = {**defaults, **own}
-    if "set" in defaults and "set" in own:
-        as_list = lambda v: v if isinstance(v, list) else [v]  # noqa: E731
-        merged["set"] = as_list(defaults["set"]) + as_list(own["set"])
-    for key in PATH_OPTIONS & merged.keys():
-        if isinstance(merged[key], str):
-            merged[key] = str((base / merged[key]).resolve())
-    return merged
-
-
-def _resolve_task(task: str, base: Path) -> str:
-    candidate = base / task
-    if task.endswith(".toml"):
-        if not candidate.is_file():
-            raise RecipeError(f"task {task}: no such file (relative to {base})")
-        return str(candidate.resolve())
-    return task  # a built-in name, checked when the env is built
-
-
-def load(path_or_name: str) -> Recipe:
-    """Reads and checks a recipe: a path to a `.toml` file, or a policy name whose recipe is
-    `policies/recipes/NAME/recipe.toml`. Raises `RecipeError` naming the field at fault."""
-    path = Path(path_or_name)
-    if not path_or_name.endswith(".toml"):
-        path = ROOT / "policies" / "recipes" / path_or_name / "recipe.toml"
-    if not path.is_file():
-        raise RecipeError(f"{path_or_name}: no recipe (looked for {path})")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise RecipeError(f"{path}: {e}") from None
-    where = str(path)
-    _table(raw, {"description", "budget_s", "segment", "defaults", "stage", "select"}, where)
-    segment = raw.get("segment", 50)
-    _expect(isinstance(segment, int) and segment >= 1, f"{where}: segment", "must be a whole number ≥ 1")
-    budget = raw.get("budget_s")
-    _expect(isinstance(budget, (int, float)) and budget > 0, f"{where}: budget_s", "must be a positive number of seconds")
-    defaults = raw.get("defaults", {})
-    _expect(isinstance(defaults, dict), f"{where}: defaults", "must be a table of train options")
-    option_args(defaults, f"{where}: [defaults]")
-    stages: list[Stage] = []
-    raw_stages = raw.get("stage", [])
-    _expect(isinstance(raw_stages, list) and raw_stages, where, "needs at least one [[stage]]")
-    for i, st in enumerate(raw_stages):
-        sw = f"{where}: stage {i + 1}"
-        _table(st, {"name", "task", "from", "iterations", "seed", "options"}, sw)
-        name = st.get("name")
-        _expect(isinstance(name, str) and name.replace("-", "").replace("_", "").isalnum(), sw, "needs a `name` (letters, digits, - and _)")
-        sw = f"{where}: stage {name}"
-        _expect(name not in {s.name for s in stages} and name != "select", sw, "name used twice (or reserved: select)")
-        _expect(isinstance(st.get("task"), str), sw, "needs a `task` (a built-in name or a .toml relative to the recipe)")
-        start = st.get("from", "scratch")
-        known = {s.name for s in stages}
-        _expect(start == "scratch" or start in known or (start.startswith("init:") and start[5:] in known),
-                sw, f"`from` must be scratch, an earlier stage ({', '.join(known) or 'none yet'}) or init:STAGE, got {start!r}")
-        iterations = st.get("iterations")
-        _expect(isinstance(iterations, int) and iterations >= 1, sw, "`iterations` must be a whole number ≥ 1")
-        seed = st.get("seed", 0)
-        _expect(isinstance(seed, int) and seed >= 0, sw, "`seed` must be a whole number ≥ 0")
-        options = merge_options(defaults, st.get("options", {}), path.parent)
-        option_args(options, f"{sw}: options")
-        stage = Stage(name, _resolve_task(st["task"], path.parent), start, iterations, seed, options)
-        for k in range(2):  # the first segment's and a later one's command lines must pass train's checks
-            _check_train_argv(stage, k, segment, sw)
-        stages.append(stage)
-    sel = raw.get("select")
-    _expect(isinstance(sel, dict), where, "needs a [select] table")
-    sw = f"{where}: [select]"
-    _table(sel, {"stages", "every", "episodes", "seed", "rule", "overrides"}, sw)
-    names = {s.name for s in stages}
-    sel_stages = sel.get("stages", [stages[-1].name])
-    _expect(isinstance(sel_stages, list) and sel_stages and all(s in names for s in sel_stages), sw,
-            f"`stages` must list stages of the recipe ({', '.join(names)})")
-    every = sel.get("every", segment)
-    _expect(isinstance(every, int) and every >= segment and every % segment == 0, sw,
-            f"`every` must be a multiple of segment ({segment})")
-    episodes = sel.get("episodes", 50)
-    _expect(isinstance(episodes, int) and episodes >= 1, sw, "`episodes` must be a whole number ≥ 1")
-    seed = sel.get("seed", 1000)
-    _expect(isinstance(seed, int) and seed in VALIDATION_SEEDS, sw,
-            f"`seed` must be a validation seed ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1}), got {seed!r}")
-    rule = sel.get("rule")
-    _expect(rule in RULES, sw, f"`rule` must be one of {', '.join(RULES)}, got {rule!r}")
-    overrides = sel.get("overrides", [])
-    _expect(isinstance(overrides, list) and all(isinstance(o, str) and "=" in o for o in overrides), sw,
-            "`overrides` must be a list of \"key.path=value\" strings")
-    description = raw.get("description", "")
-    _expect(isinstance(description, str), f"{where}: description", "must be a string")
-    return Recipe(path, description, float(budget), segment, stages, Select(sel_stages, every, episodes, seed, rule, overrides))
-
-
-# ---------------------------------------------------------------------------------------------
-# Segments
-
-
-def segment_count(stage: Stage, segment: int) -> int:
-    """Number of segments of `stage` (the last one may be shorter)."""
-    return -(-stage.iterations // segment)
-
-
-def segment_iterations(stage: Stage, segment: int, k: int) -> int:
-    """Iterations of segment `k` of `stage`."""
-    return min(segment, stage.iterations - k * segment)
-
-
-def _train_argv(stage: Stage, k: int, segment: int, out: Path | None, start_ckpt: str | None) -> list[str]:
-    options = dict(stage.options)
-    if k > 0:
-        for key in FIRST_SEGMENT_OPTIONS:
-            options.pop(key, None)
-    argv = ["--task", stage.task, "--iterations", str(segment_iterations(stage, segment, k)),
-            "--seed", str(stage.seed + k), "--save-interval", str(NO_INTERMEDIATE_SAVES), "--no-export"]
-    if out is not None:
-        argv += ["--out", str(out)]
-    if start_ckpt is not None:
-        flag = "--init-from" if (k == 0 and stage.start.startswith("init:")) else "--resume"
-        argv += [flag, start_ckpt]
-    return argv + option_args(options, stage.name)
-
-
-def _check_train_argv(stage: Stage, k: int, segment: int, where: str) -> None:
-    if k >= segment_count(stage, segment):
-        return
-    needs_start = k > 0 or stage.start != "scratch"
-    argv = _train_argv(stage, k, segment, None, "start.pt" if needs_start else None)
-    try:
-        args = train_cli.parse_args(argv)
-        train_cli.validate(args)
-    except SystemExit as e:
-        raise RecipeError(f"{where}: segment {k + 1}: {e}") from None
-
-
-@dataclass
-class Plan:
-    """Where each stage's segments start and end (iteration numbers of the checkpoints)."""
-
-    #: stage name → iteration of its first segment's first iteration.
-    first: dict[str, int]
-    #: stage name → the iteration number of each segment's last checkpoint.
-    ends: dict[str, list[int]]
-
-
-def plan(recipe: Recipe) -> Plan:
-    """The checkpoint iterations of every segment (a resumed stage counts on from its parent's)."""
-    first: dict[str, int] = {}
-    ends: dict[str, list[int]] = {}
-    for st in recipe.stages:
-        s0 = ends[st.start][-1] + 1 if st.start in ends else 0
-        first[st.name] = s0
-        e, acc = [], s0
-        for k in range(segment_count(st, recipe.segment)):
-            acc += segment_iterations(st, recipe.segment, k)
-            e.append(acc - 1)
-        ends[st.name] = e
-    return Plan(first, ends)
+from slung_train.recipe_file import (  # noqa: F401 - re-exported: the recipe API in one module
+    RACE_TARGET_CLEAN,
+    ROOT,
+    RULES,
+    VALIDATION_SEEDS,
+    Es,
+    Plan,
+    Recipe,
+    RecipeError,
+    Select,
+    Stage,
+    _train_argv,
+    candidates,
+    es_candidates,
+    load,
+    plan,
+    segment_count,
+)
 
 
 def checkpoint(out: Path, stage: str, it: int) -> Path:
     """The checkpoint of `stage` after iteration `it`."""
     return out / stage / f"model_{it}.pt"
-
-
-# ---------------------------------------------------------------------------------------------
-# Selection
-
-
-def _hover_key(rep: dict[str, Any]) -> tuple:
-    med = rep["final_position_error_m"].get("median")
-    return (rep["crashes"], med if med is not None else float("inf"))
-
-
-def _race_key(rep: dict[str, Any]) -> tuple:
-    first = (rep.get("first_lap_s") or {}).get("median")
-    return (-rep["clean_fraction"], rep["crashes"], first if first is not None else float("inf"))
-
-
-#: The clean fraction the `race_target` rule asks of a candidate before its speed counts (the
-#: issue-23 target for a shipped race policy).
-RACE_TARGET_CLEAN = 0.95
-
-
-def _race_target_key(rep: dict[str, Any]) -> tuple:
-    if rep["clean_fraction"] >= RACE_TARGET_CLEAN:
-        first = (rep.get("first_lap_s") or {}).get("median")
-        return (0, first if first is not None else float("inf"), rep["crashes"])
-    return (1, *_race_key(rep))
-
-
-#: Selection rules: a sort key of a `slung eval --json` report (smallest wins; ties go to the
-#: earlier candidate).
-RULES = {"hover": _hover_key, "race": _race_key, "race_target": _race_target_key}
 
 
 def slung_binary() -> str:
@@ -376,20 +85,6 @@ def slung_binary() -> str:
     if found:
         return found
     raise SystemExit(f"no slung binary: build it (cargo build --release) or set SLUNG_BIN (looked at {candidate})")
-
-
-def candidates(recipe: Recipe, p: Plan) -> list[tuple[str, int]]:
-    """(stage, iteration) of every candidate checkpoint, in recipe order."""
-    out = []
-    for st in recipe.stages:
-        if st.name not in recipe.select.stages:
-            continue
-        s0 = p.first[st.name]
-        ends = p.ends[st.name]
-        for i, it in enumerate(ends):
-            if (it + 1 - s0) % recipe.select.every == 0 or i == len(ends) - 1:
-                out.append((st.name, it))
-    return out
 
 
 def _summarize_eval(rep: dict[str, Any]) -> dict[str, Any]:
@@ -421,6 +116,8 @@ class Runner:
             if old.get("recipe") == self.log["recipe"]:
                 self.log["stages"] = old.get("stages", {})
                 self.log["select"] = old.get("select")
+                if recipe.es is not None and old.get("es"):
+                    self.log["es"] = old["es"]
 
     def slung(self) -> str:
         if self._slung is None:
@@ -484,6 +181,7 @@ class Runner:
                     raise SystemExit(f"stage {st.name}, segment {k + 1}: no {checkpoint(self.out, st.name, end)} after training")
 
     def evaluate(self, stage: str, it: int) -> dict[str, Any]:
+        """The selection's eval of checkpoint `it` of `stage` (exported to OUT/select first)."""
         from slung_train.export import export_checkpoint
 
         sel = self.recipe.select
@@ -491,12 +189,17 @@ class Runner:
         d.mkdir(parents=True, exist_ok=True)
         onnx = d / f"{stage}_{it}.onnx"
         report = d / f"{stage}_{it}.e{sel.episodes}.s{sel.seed}.json"
-        if report.exists():
-            return json.loads(report.read_text())
-        if not onnx.exists():
+        if not report.exists() and not onnx.exists():
             tmp = d / f".{onnx.name}.part.onnx"
             export_checkpoint(checkpoint(self.out, stage, it), tmp)
             os.replace(tmp, onnx)
+        return self.evaluate_policy(onnx, report)
+
+    def evaluate_policy(self, onnx: Path, report: Path) -> dict[str, Any]:
+        """`slung eval` of `onnx` with the selection's settings, kept as `report` and reused."""
+        sel = self.recipe.select
+        if report.exists():
+            return json.loads(report.read_text())
         cmd = [self.slung(), "eval", "--policy", str(onnx), "--episodes", str(sel.episodes), "--seed", str(sel.seed),
                "--threads", "1", "--json", str(report) + ".part"]
         for o in sel.overrides:
@@ -547,15 +250,96 @@ class Runner:
             total += rec["wall_s"]
         sel = self.log.get("select") or {}
         total += sel.get("wall_s", 0.0)
+        es = self.log.get("es") or {}
+        total += es.get("wall_s", 0.0) + (es.get("select") or {}).get("wall_s", 0.0)
         self.log["wall_s"] = total
         atomic_write_text(self.log_path, json.dumps(self.log, indent=2) + "\n")
         atomic_write_text(self.out / "recipe.log", format_log(self.log))
+
+    def run_es(self, init: Path) -> None:
+        """Runs the ES stage from the PPO pick `init` into OUT/es (`python -m slung_train.es`'s
+        `main` in this process, output appended to OUT/es/es.log); it resumes from its state
+        (written every generation), so a kill loses at most one generation."""
+        from slung_train import es as es_cli
+
+        es = self.recipe.es
+        assert es is not None
+        d = self.out / "es"
+        if (d / f"es_{es.generations}.onnx").exists():
+            self._log_es(d, 0.0)
+            return
+        d.mkdir(parents=True, exist_ok=True)
+        argv = [str(init), "--out", str(d), "--generations", str(es.generations), "--seed", str(es.seed),
+                "--export-every", str(es.every), *es.argv()]
+        print(f"[es] python -m slung_train.es {shlex.join(argv)}", flush=True)
+        log_file = d / "es.log"
+        t0 = time.perf_counter()
+        failure = None
+        with open(log_file, "a") as f, contextlib.redirect_stdout(f), contextlib.redirect_stderr(f):
+            try:
+                es_cli.main(argv)
+            except SystemExit as e:
+                failure = str(e)
+            except Exception as e:  # noqa: BLE001 - reported with the log, not swallowed
+                traceback.print_exc()
+                failure = f"{type(e).__name__}: {e}"
+        self._log_es(d, time.perf_counter() - t0)
+        if failure is not None:
+            tail = log_file.read_text().strip().splitlines()[-15:]
+            raise SystemExit(f"es: failed ({failure}); log {log_file}:\n" + "\n".join(tail))
+
+    def _log_es(self, d: Path, wall: float) -> None:
+        """Adds `wall` [s] to the ES stage's wall time and its generations' count and times
+        (from OUT/es/log.jsonl) to the log. A stage whose run this runner did not time (its
+        directory assembled from another run) counts its generations' own times."""
+        rec = self.log.setdefault("es", {})
+        gens: dict[int, float] = {}
+        if (d / "log.jsonl").exists():
+            for line in (d / "log.jsonl").read_text().splitlines():
+                row = json.loads(line)
+                gens[row["generation"]] = row["wall_s"]  # a generation replayed after a kill: its last run
+        rec["generations"] = len(gens)
+        rec["generation_wall_s"] = sum(gens.values())
+        rec["per_generation_s"] = rec["generation_wall_s"] / len(gens) if gens else None
+        rec["wall_s"] = rec.get("wall_s", 0.0) + wall
+        if rec["wall_s"] == 0.0:
+            rec["wall_s"] = rec["generation_wall_s"]
+        self.write_log()
+
+    def select_es(self, stage: str, it: int) -> Path:
+        """Picks among the PPO pick and the ES stage's exports by the recipe's `[select]`."""
+        sel = self.recipe.select
+        es = self.recipe.es
+        assert es is not None
+        t0 = time.perf_counter()
+        d = self.out / "es"
+        pool = [(stage, it, self.out / "select" / f"{stage}_{it}.onnx",
+                 self.out / "select" / f"{stage}_{it}.e{sel.episodes}.s{sel.seed}.json")]
+        for g in es_candidates(es):
+            pool.append(("es", g, d / f"es_{g}.onnx", d / f"es_{g}.e{sel.episodes}.s{sel.seed}.json"))
+        rows = []
+        for name, n, onnx, report in pool:
+            rep = self.evaluate_policy(onnx, report)
+            rows.append({"stage": name, "iteration": n, **_summarize_eval(rep), "_key": RULES[sel.rule](rep)})
+        best = min(range(len(rows)), key=lambda i: rows[i]["_key"])
+        for r in rows:
+            r.pop("_key")
+        rec = self.log.setdefault("es", {})
+        prev = rec.get("select") or {}
+        rec["init"] = {"stage": stage, "iteration": it}
+        rec["select"] = {"candidates": rows, "chosen": {"stage": rows[best]["stage"], "iteration": rows[best]["iteration"]},
+                         "wall_s": prev.get("wall_s", 0.0) + time.perf_counter() - t0}
+        self.write_log()
+        return pool[best][2]
 
     def run(self, export: Path) -> Path:
         self.out.mkdir(parents=True, exist_ok=True)
         self.run_stages()
         stage, it = self.select()
         chosen = self.out / "select" / f"{stage}_{it}.onnx"
+        if self.recipe.es is not None:
+            self.run_es(chosen)
+            chosen = self.select_es(stage, it)
         export.parent.mkdir(parents=True, exist_ok=True)
         if export.resolve() != chosen.resolve():
             tmp = export.parent / f".{export.name}.part"
@@ -565,6 +349,21 @@ class Runner:
         self.write_log()
         print(format_log(self.log), end="")
         return export
+
+
+def _candidate_lines(rows: list[dict[str, Any]], chosen: dict[str, Any]) -> list[str]:
+    lines = []
+    for r in rows:
+        if "final_position_error_m" in r:
+            med = r["final_position_error_m"]["median"]
+            desc = f"crashes {r['crashes']}, median error " + ("-" if med is None else f"{med:.4f} m")
+        else:
+            first = (r.get("first_lap_s") or {}).get("median")
+            desc = f"clean {r.get('clean_fraction', 0):.3f}, crashes {r['crashes']}, first lap median " + \
+                   ("-" if first is None else f"{first:.3f} s")
+        mark = " <- chosen" if (r["stage"], r["iteration"]) == (chosen["stage"], chosen["iteration"]) else ""
+        lines.append(f"  {r['stage']} {r['iteration']}: {desc}{mark}")
+    return lines
 
 
 def format_log(log: dict[str, Any]) -> str:
@@ -581,16 +380,17 @@ def format_log(log: dict[str, Any]) -> str:
     if sel:
         lines.append(f"select ({sel['rule']}, {sel['episodes']} episodes, seed {sel['seed']}"
                      f"{', ' + ' '.join(sel['overrides']) if sel['overrides'] else ''}): {sel['wall_s']:.1f} s")
-        for r in sel["candidates"]:
-            if "final_position_error_m" in r:
-                med = r["final_position_error_m"]["median"]
-                desc = f"crashes {r['crashes']}, median error " + ("-" if med is None else f"{med:.4f} m")
-            else:
-                first = (r.get("first_lap_s") or {}).get("median")
-                desc = f"clean {r.get('clean_fraction', 0):.3f}, crashes {r['crashes']}, first lap median " + \
-                       ("-" if first is None else f"{first:.3f} s")
-            mark = " <- chosen" if (r["stage"], r["iteration"]) == (sel["chosen"]["stage"], sel["chosen"]["iteration"]) else ""
-            lines.append(f"  {r['stage']} {r['iteration']}: {desc}{mark}")
+        lines += _candidate_lines(sel["candidates"], sel["chosen"])
+    es = log.get("es")
+    if es:
+        per = es.get("per_generation_s")
+        init = es.get("init")
+        lines.append(f"es{' from ' + init['stage'] + ' ' + str(init['iteration']) if init else ''}: "
+                     f"{es.get('generations', 0)} generations, {es.get('wall_s', 0.0):.1f} s"
+                     f"{f', {per:.2f} s per generation' if per else ''}")
+        if es.get("select"):
+            lines.append(f"select after es: {es['select']['wall_s']:.1f} s")
+            lines += _candidate_lines(es["select"]["candidates"], es["select"]["chosen"])
     if log.get("policy"):
         lines.append(f"policy: {log['policy']}")
     return "\n".join(lines) + "\n"
@@ -614,6 +414,10 @@ def main(argv: list[str] | None = None) -> int:
         for st in recipe.stages:
             print(f"{st.name}: {st.iterations} iterations from {st.start}, checkpoints {pl.ends[st.name]}")
         print("candidates:", ", ".join(f"{s} {i}" for s, i in candidates(recipe, pl)))
+        if recipe.es is not None:
+            print(f"es: {recipe.es.generations} generations from the pick, python -m slung_train.es "
+                  f"{shlex.join(recipe.es.argv())}; candidates: the pick and generations "
+                  f"{', '.join(map(str, es_candidates(recipe.es)))}")
         return 0
     export = Path(args.export) if args.export else out / "policy.onnx"
     Runner(recipe, out).run(export)
