@@ -62,6 +62,17 @@ impl Task {
         };
         config.validate()?;
         let model = Model::new(&config.system.spec()?)?;
+        let action_rate = matches!(&kind, Kind::Hover(h) if h.reward.action_rate > 0.0);
+        if action_rate && 4 * model.n() > PREVIOUS_ACTION_MAX {
+            return Err(TaskError::invalid(
+                "reward.action_rate",
+                format!(
+                    "supports at most {} quads, the system has {}",
+                    PREVIOUS_ACTION_MAX / 4,
+                    model.n()
+                ),
+            ));
+        }
         if config.observation.previous_action && 4 * model.n() > PREVIOUS_ACTION_MAX {
             return Err(TaskError::invalid(
                 "observation.previous_action",
@@ -316,6 +327,9 @@ impl Task {
         }
         self.action_to_input(action, &mut scratch.input);
         let m = action.len().min(PREVIOUS_ACTION_MAX);
+        // Before `previous_action` takes this step's action (4 n ≤ PREVIOUS_ACTION_MAX when the
+        // hover `action_rate` weight is on: checked in `Task::new`).
+        let action_change = terms::action_change_reward(&ep.previous_action[..m], &action[..m]);
         for (p, a) in ep.previous_action[..m].iter_mut().zip(action) {
             *p = a.clamp(-1.0, 1.0);
         }
@@ -367,9 +381,14 @@ impl Task {
             Some(Termination::Diverged) => 0.0,
             Some(Termination::Crash(c)) => acc.bonus - self.config.crash.penalty(c.impact_speed),
             _ => match &self.kind {
-                Kind::Hover(hc) => {
-                    hover::reward::reward(&hc.hover, &hc.reward, &self.model, &s, &mut ep.terms)
-                }
+                Kind::Hover(hc) => hover::reward::reward(
+                    &hc.hover,
+                    &hc.reward,
+                    &self.model,
+                    &s,
+                    action_change,
+                    &mut ep.terms,
+                ),
                 Kind::Race(r) => r.reward(
                     &self.model,
                     &s,

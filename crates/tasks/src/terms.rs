@@ -78,6 +78,34 @@ pub fn quad_rate_reward(model: &Model, s: &StateRef<'_>) -> f64 {
         / model.n() as f64
 }
 
+/// Mean over quads of `exp(−‖a_i − a_i⁻‖)`: how little each quad's command `[Ωx, Ωy, Ωz, f]`
+/// (policy units, each clipped to [−1, 1]) changed from the previous control step's `previous`
+/// (zeros at an episode's start); 1 when no command changed. `previous` and `action` hold 4 values
+/// per quad.
+///
+/// ```
+/// let same = slung_tasks::terms::action_change_reward(&[0.5, 0.0, 0.0, 0.2], &[0.5, 0.0, 0.0, 0.2]);
+/// assert_eq!(same, 1.0);
+/// // A full swing of one rate command (−1 to 1) on one of two quads.
+/// let swing = slung_tasks::terms::action_change_reward(&[0.0; 8], &[2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+/// assert!((swing - 0.5 * (1.0 + (-1.0f64).exp())).abs() < 1e-12);
+/// ```
+pub fn action_change_reward(previous: &[f32], action: &[f32]) -> f64 {
+    let n = action.len() / 4;
+    (0..n)
+        .map(|i| {
+            let d2: f64 = (0..4)
+                .map(|k| {
+                    let a = f64::from(action[4 * i + k].clamp(-1.0, 1.0));
+                    (a - f64::from(previous[4 * i + k])).powi(2)
+                })
+                .sum();
+            (-d2.sqrt()).exp()
+        })
+        .sum::<f64>()
+        / n.max(1) as f64
+}
+
 /// Mean over quads of `exp(−‖v_i‖)`.
 pub fn quad_velocity_reward(model: &Model, s: &StateRef<'_>) -> f64 {
     (0..model.n())

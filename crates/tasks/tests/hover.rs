@@ -86,12 +86,12 @@ fn reward_is_largest_at_rest_on_the_goal_and_crashes_are_penalized_by_impact_spe
     let hc = slung_tasks::config::HoverConfig {
         goal: [0.0, 0.0, 5.0],
     };
-    let terms = slung_tasks::hover::reward_terms(&hc, 0.1, model, &state.view());
+    let terms = slung_tasks::hover::reward_terms(&hc, 0.1, model, &state.view(), 1.0);
     assert!(terms.iter().all(|t| (t - 1.0).abs() < 1e-12), "{terms:?}");
     // The precision term is the position term on its own scale: 5 cm off on a 0.1 m scale is
     // worth what 0.5 m off is on the position term's 1 m.
     let off = State::hover(model, [0.05, 0.0, 5.0]);
-    let near = slung_tasks::hover::reward_terms(&hc, 0.1, model, &off.view());
+    let near = slung_tasks::hover::reward_terms(&hc, 0.1, model, &off.view(), 1.0);
     assert!((near[5] - (-0.5f64).exp()).abs() < 1e-12, "{near:?}");
     assert!((near[0] - (-0.05f64).exp()).abs() < 1e-12, "{near:?}");
     // A payload falling onto the ground.
@@ -145,6 +145,45 @@ fn non_finite_actions_terminate_and_time_limit_truncates() {
         assert_eq!(out.truncated, k == task.max_episode_steps());
     }
     assert_eq!(task.max_episode_steps(), 400);
+}
+
+/// The `action_rate` term is 1 while every quad repeats its command and falls with the change
+/// from the previous step (zeros at the start); it costs nothing while its weight is 0, the
+/// default, which a resolved task does not write.
+#[test]
+fn action_rate_term_rewards_steady_commands() {
+    let o = slung_tasks::Override::parse("reward.action_rate=1.0").unwrap();
+    let task = slung_tasks::resolve_task("hover1", &[o]).unwrap();
+    assert!(task.to_toml().contains("action_rate = 1.0"));
+    assert!(!Task::builtin("hover1")
+        .unwrap()
+        .to_toml()
+        .contains("action_rate"));
+    let k = slung_tasks::hover::TERM_NAMES
+        .iter()
+        .position(|n| *n == "action_rate")
+        .unwrap();
+    let mut s = State::hover(task.model(), [0.0, 0.0, 5.0])
+        .as_slice()
+        .to_vec();
+    let mut ep = EpisodeState {
+        max_steps: task.max_episode_steps(),
+        ..EpisodeState::default()
+    };
+    let mut scratch = task.scratch();
+    let steady = [0.0, 0.0, 0.0, -0.2];
+    task.step(&mut s, &mut ep, &steady, &mut scratch);
+    let first = ep.terms[k];
+    assert!((first - (-0.2f64).exp()).abs() < 1e-6, "{first}"); // from zeros to −0.2
+    task.step(&mut s, &mut ep, &steady, &mut scratch);
+    assert!((ep.terms[k] - first - 1.0).abs() < 1e-12); // the same command again
+    let before = ep.terms[k];
+    // A 3 rad/s roll-rate swing (0.375 of the 8 rad/s range) each way, clipped beyond ±1.
+    task.step(&mut s, &mut ep, &[0.375, 0.0, 0.0, -0.2], &mut scratch);
+    assert!((ep.terms[k] - before - (-0.375f64).exp()).abs() < 1e-6);
+    let before = ep.terms[k];
+    task.step(&mut s, &mut ep, &[-3.0, 0.0, 0.0, -0.2], &mut scratch);
+    assert!((ep.terms[k] - before - (-1.375f64).exp()).abs() < 1e-6);
 }
 
 /// The default integration step is accurate: over 5 s under a fixed action sequence, payload

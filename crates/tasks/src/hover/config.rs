@@ -38,7 +38,8 @@ impl HoverConfig {
 /// The hover terms of `[reward]`: each shaped term is `weight · exp(−‖x‖)` (seed §2.2.1); quad
 /// terms are averaged over quads so the scale does not grow with n; `precision` is the position
 /// term again on the scale `precision_scale_m` (`exp(−‖x0 − goal‖ / scale)`, whose slope at the
-/// goal is 1/scale per metre), off by default. (The crash terms are shared:
+/// goal is 1/scale per metre), off by default; `action_rate` rewards steady commands
+/// ([`crate::terms::action_change_reward`]), off by default. (The crash terms are shared:
 /// [`crate::config::CrashReward`].)
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -60,6 +61,11 @@ pub struct HoverReward {
     /// Length scale of the `precision` term [m]. Default 0.1 (not written while default).
     #[serde(skip_serializing_if = "is_default_precision_scale")]
     pub precision_scale_m: f64,
+    /// Change of each quad's command from the previous control step, ‖a_i − a_i⁻‖ [1, policy
+    /// units]. Default 0 (off; not written in a resolved task while 0). A policy can hold the
+    /// payload still while its quads rock at several hertz, which the other terms barely see.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub action_rate: f64,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -83,6 +89,7 @@ impl Default for HoverReward {
             quad_velocity: 0.25,
             precision: 0.0,
             precision_scale_m: DEFAULT_PRECISION_SCALE_M,
+            action_rate: 0.0,
         }
     }
 }
@@ -90,18 +97,19 @@ impl Default for HoverReward {
 impl HoverReward {
     /// Names of the keys of `[reward]` this struct reads (refused in other kinds of task), in
     /// the order of [`crate::hover::TERM_NAMES`].
-    pub const KEYS: [&'static str; 7] = [
+    pub const KEYS: [&'static str; 8] = [
         "position",
         "velocity",
         "attitude",
         "body_rate",
         "quad_velocity",
         "precision",
+        "action_rate",
         "precision_scale_m",
     ];
 
     /// The weights in [`crate::hover::TERM_NAMES`] order.
-    pub fn weights(&self) -> [f64; 6] {
+    pub fn weights(&self) -> [f64; 7] {
         [
             self.position,
             self.velocity,
@@ -109,6 +117,7 @@ impl HoverReward {
             self.body_rate,
             self.quad_velocity,
             self.precision,
+            self.action_rate,
         ]
     }
 
