@@ -110,6 +110,18 @@ def _run(recipe: Path, out: Path) -> None:
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
 
 
+def _kill_when(recipe: Path, out: Path, path: Path) -> None:
+    """Starts the recipe into `out` and kills it (SIGKILL) as soon as `path` exists."""
+    proc = subprocess.Popen(_cmd(recipe, out), env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.monotonic()
+    while not path.exists() and proc.poll() is None and time.monotonic() - t0 < 300:
+        time.sleep(0.002)
+    killed = proc.poll() is None
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert killed, f"the recipe ended before {path.relative_to(out)} appeared"
+
+
 def _fingerprint(out: Path) -> dict[str, object]:
     """Every checkpoint's weights and optimizer state, and the exported policy's bytes."""
     fp: dict[str, object] = {"policy": (out / "policy.onnx").read_bytes()}
@@ -176,14 +188,7 @@ def test_killed_and_rerun_gives_the_uninterrupted_result(
 ) -> None:
     recipe, ref = reference
     out = tmp_path / "run"
-    proc = subprocess.Popen(_cmd(recipe, out), env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    t0 = time.monotonic()
-    while not (out / kill_when).exists() and proc.poll() is None and time.monotonic() - t0 < 300:
-        time.sleep(0.005)
-    killed = proc.poll() is None
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert killed, f"the recipe ended before {kill_when} appeared"
+    _kill_when(recipe, out, out / kill_when)
     _run(recipe, out)
     _same_weights(ref, _fingerprint(out))
 
@@ -278,14 +283,7 @@ def test_es_stage_killed_and_rerun_gives_the_uninterrupted_result(
 ) -> None:
     recipe, ref = reference_es
     out = tmp_path / "run"
-    proc = subprocess.Popen(_cmd(recipe, out), env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    t0 = time.monotonic()
-    while not (out / "es" / "state.npz").exists() and proc.poll() is None and time.monotonic() - t0 < 300:
-        time.sleep(0.002)
-    killed = proc.poll() is None
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert killed, "the recipe ended before the ES stage saved its first state"
+    _kill_when(recipe, out, out / "es" / "state.npz")
     _run(recipe, out)
     _same_es(ref, _es_fingerprint(out))
 

@@ -328,8 +328,11 @@ impl Task {
         self.action_to_input(action, &mut scratch.input);
         let m = action.len().min(PREVIOUS_ACTION_MAX);
         // Before `previous_action` takes this step's action (4 n ≤ PREVIOUS_ACTION_MAX when the
-        // hover `action_rate` weight is on: checked in `Task::new`).
-        let action_change = terms::action_change_reward(&ep.previous_action[..m], &action[..m]);
+        // hover `action_rate` weight is on: checked in `Task::new`); only hover scores it.
+        let action_change = match self.kind {
+            Kind::Hover(_) => terms::action_change_reward(&ep.previous_action[..m], &action[..m]),
+            Kind::Race(_) => 0.0,
+        };
         for (p, a) in ep.previous_action[..m].iter_mut().zip(action) {
             *p = a.clamp(-1.0, 1.0);
         }
