@@ -208,8 +208,13 @@ def test_killed_and_rerun_gives_the_uninterrupted_result(
     ],
 )
 def test_bad_recipes_are_refused_by_name(tmp_path: Path, edit: tuple[str, str], message: str) -> None:
-    text = SHORT.replace(*edit)
-    assert text != SHORT
+    _refused(tmp_path, SHORT, edit, message)
+
+
+def _refused(tmp_path: Path, base: str, edit: tuple[str, str], message: str) -> None:
+    """`base` with `edit` applied is refused with `message`."""
+    text = base.replace(*edit)
+    assert text != base
     with pytest.raises(rc.RecipeError, match=re.escape(message)):
         rc.load(str(_write(tmp_path, text)))
 
@@ -301,7 +306,4 @@ def test_es_stage_killed_and_rerun_gives_the_uninterrupted_result(
     ],
 )
 def test_bad_es_stages_are_refused_by_name(tmp_path: Path, edit: tuple[str, str], message: str) -> None:
-    text = SHORT_ES.replace(*edit)
-    assert text != SHORT_ES
-    with pytest.raises(rc.RecipeError, match=re.escape(message)):
-        rc.load(str(_write(tmp_path, text)))
+    _refused(tmp_path, SHORT_ES, edit, message)

@@ -15,6 +15,18 @@ fn sample(task: &Task, mode: ResetMode, seed: u64) -> Vec<f64> {
     s
 }
 
+/// The static hover equilibrium on the built-in goal and a fresh training episode for it.
+fn at_rest_on_goal(task: &Task) -> (Vec<f64>, EpisodeState) {
+    let s = State::hover(task.model(), [0.0, 0.0, 5.0])
+        .as_slice()
+        .to_vec();
+    let ep = EpisodeState {
+        max_steps: task.max_episode_steps(),
+        ..EpisodeState::default()
+    };
+    (s, ep)
+}
+
 #[test]
 fn observation_layout_is_the_seeds() {
     for (name, n) in [("hover1", 1), ("hover3", 3)] {
@@ -128,13 +140,7 @@ fn non_finite_actions_terminate_and_time_limit_truncates() {
         &mut task.scratch(),
     );
     assert_eq!(out.termination, Some(Termination::InvalidAction));
-    let mut s = State::hover(task.model(), [0.0, 0.0, 5.0])
-        .as_slice()
-        .to_vec();
-    let mut ep = EpisodeState {
-        max_steps: task.max_episode_steps(),
-        ..EpisodeState::default()
-    };
+    let (mut s, mut ep) = at_rest_on_goal(&task);
     let hover = (task.model().static_hover_thrusts()[0] / task.model().max_collective_thrust()
         * 2.0
         - 1.0) as f32;
@@ -163,13 +169,7 @@ fn action_rate_term_rewards_steady_commands() {
         .iter()
         .position(|n| *n == "action_rate")
         .unwrap();
-    let mut s = State::hover(task.model(), [0.0, 0.0, 5.0])
-        .as_slice()
-        .to_vec();
-    let mut ep = EpisodeState {
-        max_steps: task.max_episode_steps(),
-        ..EpisodeState::default()
-    };
+    let (mut s, mut ep) = at_rest_on_goal(&task);
     let mut scratch = task.scratch();
     let steady = [0.0, 0.0, 0.0, -0.2];
     task.step(&mut s, &mut ep, &steady, &mut scratch);

@@ -9,7 +9,6 @@ checked dataclasses, the segment plan and the selection rules. `slung_train.reci
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import tomllib
 from dataclasses import dataclass, field
@@ -129,8 +128,8 @@ def _load_es(raw: Any, where: str) -> Es:
     for key, value in options.items():
         _expect(key in allowed, where, f"`{key}` is not an ES setting (allowed: {', '.join(sorted(allowed))})")
         want = type(fields[key.replace("-", "_")].default)
-        ok = isinstance(value, want) and not isinstance(value, bool) or (want is float and isinstance(value, int)
-                                                                         and not isinstance(value, bool))
+        accepted = (int, float) if want is float else (want,)  # an integer is a float's value too
+        ok = isinstance(value, accepted) and not isinstance(value, bool)
         _expect(ok, where, f"`{key}` must be {want.__name__}, got {value!r}")
     options.setdefault("start-seed", VALIDATION_SEEDS.start)
     cfg = EsConfig(**{k.replace("-", "_"): v for k, v in options.items()})
@@ -142,8 +141,6 @@ def _load_es(raw: Any, where: str) -> Es:
     _expect(cfg.start_seed in VALIDATION_SEEDS and last in VALIDATION_SEEDS, where,
             f"the flights' starts (eval seeds start-seed .. start-seed + generations - 1 = {cfg.start_seed}..{last}) "
             f"must be validation seeds ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1})")
-    _expect(all(math.isfinite(float(v)) for v in options.values() if isinstance(v, (int, float))), where,
-            "settings must be finite")
     return Es(generations, every, seed, options)
 
 
