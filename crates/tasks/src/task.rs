@@ -189,11 +189,9 @@ impl Task {
         }
     }
     fn extra_obs_dim(&self) -> usize {
-        if self.config.observation.previous_action {
-            self.act_dim()
-        } else {
-            0
-        }
+        let o = &self.config.observation;
+        let n = self.model.n();
+        usize::from(o.previous_action) * self.act_dim() + usize::from(o.body_rates) * 3 * n
     }
     /// Action length, 4 n: per quad `[Ωx, Ωy, Ωz, thrust]` in [−1, 1].
     pub fn act_dim(&self) -> usize {
@@ -275,8 +273,18 @@ impl Task {
     pub fn observe(&self, state: &[f64], ep: &EpisodeState, out: &mut [f32]) {
         let s = StateRef::new(state, self.model.layout());
         let (own, extra) = out.split_at_mut(self.own_obs_dim());
+        let mut at = 0;
         if self.config.observation.previous_action {
             extra[..self.act_dim()].copy_from_slice(&ep.previous_action[..self.act_dim()]);
+            at = self.act_dim();
+        }
+        if self.config.observation.body_rates {
+            for i in 0..self.model.n() {
+                terms::put3(
+                    &mut extra[at + 3 * i..at + 3 * i + 3],
+                    s.quad_angular_velocity(i),
+                );
+            }
         }
         match &self.kind {
             Kind::Hover(h) => hover::observe(&h.hover, &self.model, &s, own),

@@ -275,3 +275,64 @@ fn bad_configs_are_refused_naming_the_field() {
     let again = Task::from_toml_str(t.to_toml(), "roundtrip").unwrap();
     assert_eq!(again.config(), t.config());
 }
+
+/// `[observation] body_rates = true` appends each quad's body rates Ω_i [rad/s, quad body]
+/// after the unchanged own layout (and after the previous action when both are on), follows the
+/// state as the quads turn, and is written into the task's TOML only when on.
+#[test]
+fn body_rate_term_appends_each_quads_rates_in_its_body_frame() {
+    for name in ["hover1", "hover3", "race3"] {
+        let base = slung_tasks::builtin_toml(name).unwrap();
+        let own = Task::from_toml_str(base, "own").unwrap();
+        let rates = Task::from_toml_str(
+            &format!("{base}\n[observation]\nbody_rates = true\n"),
+            "rates",
+        )
+        .unwrap();
+        let both = Task::from_toml_str(
+            &format!("{base}\n[observation]\nprevious_action = true\nbody_rates = true\n"),
+            "both",
+        )
+        .unwrap();
+        let (n, od, ad) = (own.model().n(), own.obs_dim(), own.act_dim());
+        assert!(!own.to_toml().contains("body_rates"), "{name}");
+        assert!(rates.to_toml().contains("body_rates = true"), "{name}");
+        assert_eq!(rates.obs_dim(), od + 3 * n, "{name}");
+        assert_eq!(both.obs_dim(), od + ad + 3 * n, "{name}");
+        let mut s = vec![0.0; own.state_dim()];
+        let mut ep = EpisodeState::default();
+        both.reset(ResetMode::Eval, &mut Rng::new(3, 0), &mut s, &mut ep);
+        let mut scratch = both.scratch();
+        // Full roll rate on quad 0, full yaw rate on the last: the rates build up over steps.
+        let mut action = vec![0.0f32; ad];
+        action[0] = 1.0;
+        action[4 * (n - 1) + 2] = -1.0;
+        for _ in 0..3 {
+            both.step(&mut s, &mut ep, &action, &mut scratch);
+        }
+        let (mut o, mut r, mut b) = (
+            vec![0f32; od],
+            vec![0f32; od + 3 * n],
+            vec![0f32; od + ad + 3 * n],
+        );
+        own.observe(&s, &ep, &mut o);
+        rates.observe(&s, &ep, &mut r);
+        both.observe(&s, &ep, &mut b);
+        assert_eq!(&r[..od], &o[..], "{name}: own layout unchanged");
+        assert_eq!(
+            &b[od + ad..],
+            &r[od..],
+            "{name}: rates after the previous action"
+        );
+        let view = StateRef::new(&s, own.model().layout());
+        for i in 0..n {
+            let w = view.quad_angular_velocity(i);
+            assert_eq!(
+                &r[od + 3 * i..od + 3 * i + 3],
+                &[w.x as f32, w.y as f32, w.z as f32]
+            );
+        }
+        assert!(r[od] > 1.0, "{name}: quad 0 rolls at {} rad/s", r[od]);
+        assert!(r[od + 3 * (n - 1) + 2] < -0.5, "{name}: the last quad yaws");
+    }
+}

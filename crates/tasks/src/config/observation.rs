@@ -12,6 +12,11 @@ use serde::{Deserialize, Serialize};
 ///     "race3 + previous action",
 /// ).unwrap();
 /// assert_eq!(t.obs_dim(), 60 + 12);
+/// let h = slung_tasks::Task::from_toml_str(
+///     &format!("{}\n[observation]\nbody_rates = true\n", slung_tasks::builtin_toml("hover3").unwrap()),
+///     "hover3 + body rates",
+/// ).unwrap();
+/// assert_eq!(h.obs_dim(), 48 + 9);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -23,6 +28,17 @@ pub struct ObservationConfig {
     /// [`crate::PREVIOUS_ACTION_MAX`]` / 4` quads. Default false.
     #[serde(default)]
     pub previous_action: bool,
+    /// Append each quad's body rates Ω_i [rad/s, quad body] (3 n values, quad by quad), after
+    /// the previous action when both are on. The hover layout has no rates: with the attitude
+    /// alone a policy sees a rate only as a change of R_i from one step to the next, too late to
+    /// damp the body-rate loop (the hover policies' 6.5 Hz rocking, policies/README.md).
+    /// Default false, and not written into a task's TOML while false.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub body_rates: bool,
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 impl ObservationConfig {
