@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # race3: evolution strategies on the weights of the DAgger student `qs5` (docs/race.md, "Recipes";
-# experiments/notes/race-diary.md, "Evolution strategies on the weights"), which made the shipped
-# policies/race3.onnx.
+# experiments/notes/race-diary.md, "Evolution strategies on the weights"), which made
+# the race3 shipped until session 27 (experiments/results/staged/race3.onnx).
 #   h:  qs5 (policies/checkpoints/race3-qs5.onnx: fast, 19/20 crashes) -> 550 generations of
 #       65 x 16 flights of 20 s, scored by the task's reward less 50 per crash and 500 per
 #       second of first lap over 5.86 s (about 48 minutes of one core);

@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
-# Retrains the shipped policies the way they were trained (policies/README.md). Long: run it in
-# the background (nohup). Iteration counts are the ones the shipped runs actually ran; runs
-# that were stopped by hand at a checkpoint are written here with the count they reached.
+# Retrains the shipped policies from nothing, each by its recipe (policies/recipes/NAME/recipe.toml,
+# policies/README.md): unattended, resumable (rerun the same command after a kill), the same
+# policy bit for bit from the same command; its log goes beside the policy. Long for the race
+# policies (budgets 1.5 h and 2.5 h of one core): run it in the background (nohup).
+# race1-staged and race3-staged replay the hand-staged routes of the race policies shipped until
+# session 27 (experiments/results/staged/; iteration counts are the ones those runs actually ran,
+# runs stopped by hand at a checkpoint written with the count they reached).
 # Each stage's task is an overlay in policies/recipes/ (policies/recipes/README.md).
-# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3|race1-recipe|race3-recipe]...
+# Usage: scripts/train-policies.sh [hover1|hover3|race1|race3|race1-staged|race3-staged]...
+# (race1-recipe and race3-recipe, their names before session 27, are race1 and race3.)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -13,18 +18,13 @@ r=policies/recipes  # the task overlays of every stage (policies/recipes/README.
 [[ $# -gt 0 ]] || set -- hover1 hover3 race1 race3
 for what in "$@"; do
   case "$what" in
-    hover1|hover3)
-      # One recipe (policies/recipes/NAME/recipe.toml): unattended, resumable (rerun after a
-      # kill), the same policy bit for bit from the same command; its log goes beside the policy.
-      train --recipe "$what" --out "runs/recipes/$what" --export "policies/$what.onnx"
-      cp "runs/recipes/$what/recipe.log" "policies/$what.recipe.log"
-      cp "runs/recipes/$what/recipe_log.json" "policies/$what.recipe_log.json" ;;
-    race1-recipe|race3-recipe)
-      # Recipes not yet shipped (policies/recipes/NAME/recipe.toml; what they reach so far is in
-      # policies/README.md): the policy goes to runs/recipes/NAME/policy.onnx.
+    hover1|hover3|race1|race3|race1-recipe|race3-recipe)
+      # One recipe (policies/recipes/NAME/recipe.toml).
       p="${what%-recipe}"
-      train --recipe "$p" --out "runs/recipes/$p" --export "runs/recipes/$p/policy.onnx" ;;
-    race1)
+      train --recipe "$p" --out "runs/recipes/$p" --export "policies/$p.onnx"
+      cp "runs/recipes/$p/recipe.log" "policies/$p.recipe.log"
+      cp "runs/recipes/$p/recipe_log.json" "policies/$p.recipe_log.json" ;;
+    race1-staged)
       # From scratch on Split-S with demo starts on the point-mass line: 600 iterations under
       # the seed's passage credit (progress to the opening), then the continuous credit, both
       # with distributed init + curriculum and action noise std ≤ 1; then a low-noise fine-tune
@@ -54,8 +54,8 @@ for what in "$@"; do
       # Going on with the action std floored at 0.02 (it had fallen to 0.02 by 4840) and fresh
       # random streams (seed 3).
       stage race1sz-f 5260 "$(at race1sz-r 4840)" --task "$r/race1/cont2_m00.toml" --seed 3 --min-std 0.02 --max-std 1.0 --entropy-coef 0.0 --save-interval 20
-      python_m slung_train.export "$(at race1sz-f 5260)" --out policies/race1.onnx ;;
-    race3)
+      python_m slung_train.export "$(at race1sz-f 5260)" --out experiments/results/staged/race1.onnx ;;
+    race3-staged)
       # Progressive: circle → figure-8 → Split-S (warm starts), action noise std ≤ 1; then
       # low-noise fine-tunes with the training gate margin, the last four with the progress
       # reward measured to the gate openings (the last two with a lighter crash penalty); then
@@ -88,7 +88,7 @@ for what in "$@"; do
       # and evolution strategies on its weights (policies/README.md, "race3").
       TAG=q SEED_BASE=6000 CRITIC=runs/race3an-03/model_400.pt PLAN_EXTRA="--plan-task $r/race3/cont2.toml" scripts/race3-prev-dagger.sh 0 4
       cp runs/pa/qs5.onnx policies/checkpoints/race3-qs5.onnx
-      OUT=policies/race3.onnx scripts/race3-es.sh ;;
-    *) echo "unknown policy $what (hover1, hover3, race1, race3, race1-recipe, race3-recipe)" >&2; exit 2 ;;
+      OUT=experiments/results/staged/race3.onnx scripts/race3-es.sh ;;
+    *) echo "unknown policy $what (hover1, hover3, race1, race3, race1-staged, race3-staged)" >&2; exit 2 ;;
   esac
 done
