@@ -87,6 +87,7 @@ stages = ["a"]
 generations = 6
 every = 2
 seed = 5
+episodes = 3
 options = { population = 2, starts = 2, seconds = 0.5, sigma = 0.05 }
 """
 
@@ -275,6 +276,10 @@ def test_es_stage_searches_the_pick_and_selects_among_its_exports(reference_es: 
     log = json.loads((out / "recipe_log.json").read_text())
     rows = log["es"]["select"]["candidates"]
     assert [(r["stage"], r["iteration"]) for r in rows] == [("a", 1), ("es", 2), ("es", 4), ("es", 6)]
+    # `[es] episodes`: the selection after the stage flies 3 episodes a candidate, [select]'s 2 before.
+    assert {r["episodes"] for r in rows} == {3} and log["es"]["select"]["episodes"] == 3
+    assert {r["episodes"] for r in log["select"]["candidates"]} == {2}
+    assert "select after es (3 episodes)" in (out / "recipe.log").read_text()
     assert log["es"]["generations"] == 6 and log["es"]["init"] == {"stage": "a", "iteration": 1}
     chosen = log["es"]["select"]["chosen"]
     picked = out / ("select/a_1.onnx" if chosen["stage"] == "a" else f"es/es_{chosen['iteration']}.onnx")
@@ -303,6 +308,8 @@ def test_es_stage_killed_and_rerun_gives_the_uninterrupted_result(
         (("sigma = 0.05", 'sigma = "big"'), "`sigma` must be float"),
         (("every = 2", "every = 7"), "`every` must be a whole number in 1..generations"),
         (("seed = 5", "seed = 5\nfoo = 1"), "unknown field `foo`"),
+        (("episodes = 3", "episodes = 0"), "`episodes` must be a whole number ≥ 1"),
+        (("episodes = 3", 'episodes = "many"'), "`episodes` must be a whole number ≥ 1"),
     ],
 )
 def test_bad_es_stages_are_refused_by_name(tmp_path: Path, edit: tuple[str, str], message: str) -> None:

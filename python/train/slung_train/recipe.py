@@ -195,12 +195,14 @@ class Runner:
             os.replace(tmp, onnx)
         return self.evaluate_policy(onnx, report)
 
-    def evaluate_policy(self, onnx: Path, report: Path) -> dict[str, Any]:
-        """`slung eval` of `onnx` with the selection's settings, kept as `report` and reused."""
+    def evaluate_policy(self, onnx: Path, report: Path, episodes: int | None = None) -> dict[str, Any]:
+        """`slung eval` of `onnx` with the selection's settings (`episodes` episodes if given),
+        kept as `report` and reused."""
         sel = self.recipe.select
         if report.exists():
             return json.loads(report.read_text())
-        cmd = [self.slung(), "eval", "--policy", str(onnx), "--episodes", str(sel.episodes), "--seed", str(sel.seed),
+        n = episodes or sel.episodes
+        cmd = [self.slung(), "eval", "--policy", str(onnx), "--episodes", str(n), "--seed", str(sel.seed),
                "--threads", "1", "--json", str(report) + ".part"]
         for o in sel.overrides:
             cmd += ["--set", o]
@@ -313,13 +315,14 @@ class Runner:
         assert es is not None
         t0 = time.perf_counter()
         d = self.out / "es"
+        episodes = es.episodes or sel.episodes
         pool = [(stage, it, self.out / "select" / f"{stage}_{it}.onnx",
-                 self.out / "select" / f"{stage}_{it}.e{sel.episodes}.s{sel.seed}.json")]
+                 self.out / "select" / f"{stage}_{it}.e{episodes}.s{sel.seed}.json")]
         for g in es_candidates(es):
-            pool.append(("es", g, d / f"es_{g}.onnx", d / f"es_{g}.e{sel.episodes}.s{sel.seed}.json"))
+            pool.append(("es", g, d / f"es_{g}.onnx", d / f"es_{g}.e{episodes}.s{sel.seed}.json"))
         rows = []
         for name, n, onnx, report in pool:
-            rep = self.evaluate_policy(onnx, report)
+            rep = self.evaluate_policy(onnx, report, episodes)
             rows.append({"stage": name, "iteration": n, **_summarize_eval(rep), "_key": RULES[sel.rule](rep)})
         best = min(range(len(rows)), key=lambda i: rows[i]["_key"])
         for r in rows:
@@ -327,7 +330,8 @@ class Runner:
         rec = self.log.setdefault("es", {})
         prev = rec.get("select") or {}
         rec["init"] = {"stage": stage, "iteration": it}
-        rec["select"] = {"candidates": rows, "chosen": {"stage": rows[best]["stage"], "iteration": rows[best]["iteration"]},
+        rec["select"] = {"episodes": episodes, "candidates": rows,
+                         "chosen": {"stage": rows[best]["stage"], "iteration": rows[best]["iteration"]},
                          "wall_s": prev.get("wall_s", 0.0) + time.perf_counter() - t0}
         self.write_log()
         return pool[best][2]
@@ -389,7 +393,8 @@ def format_log(log: dict[str, Any]) -> str:
                      f"{es.get('generations', 0)} generations, {es.get('wall_s', 0.0):.1f} s"
                      f"{f', {per:.2f} s per generation' if per else ''}")
         if es.get("select"):
-            lines.append(f"select after es: {es['select']['wall_s']:.1f} s")
+            n = es["select"].get("episodes")
+            lines.append(f"select after es{f' ({n} episodes)' if n else ''}: {es['select']['wall_s']:.1f} s")
             lines += _candidate_lines(es["select"]["candidates"], es["select"]["chosen"])
     if log.get("policy"):
         lines.append(f"policy: {log['policy']}")
@@ -417,7 +422,8 @@ def main(argv: list[str] | None = None) -> int:
         if recipe.es is not None:
             print(f"es: {recipe.es.generations} generations from the pick, python -m slung_train.es "
                   f"{shlex.join(recipe.es.argv())}; candidates: the pick and generations "
-                  f"{', '.join(map(str, es_candidates(recipe.es)))}")
+                  f"{', '.join(map(str, es_candidates(recipe.es)))}, "
+                  f"{recipe.es.episodes or recipe.select.episodes} episodes each")
         return 0
     export = Path(args.export) if args.export else out / "policy.onnx"
     Runner(recipe, out).run(export)

@@ -97,6 +97,10 @@ class Es:
     #: `python -m slung_train.es` settings (`slung_train.es.EsConfig`'s fields, `-` for `_`),
     #: checked; `start-seed` defaults to the first validation seed.
     options: dict[str, Any]
+    #: Episodes per candidate in the selection after the stage (on `[select]`'s seed, by its
+    #: rule); None: `[select]`'s. A search that trades clearance for speed needs more than the
+    #: PPO selection's to tell a 0.92 clean fraction from a 0.99 one.
+    episodes: int | None = None
 
     def argv(self) -> list[str]:
         """The settings as `python -m slung_train.es` arguments."""
@@ -107,7 +111,7 @@ class Es:
 
 
 #: The `[es]` table's fields.
-ES_FIELDS = {"generations", "every", "seed", "options"}
+ES_FIELDS = {"generations", "every", "seed", "options", "episodes"}
 
 
 def _load_es(raw: Any, where: str) -> Es:
@@ -121,6 +125,9 @@ def _load_es(raw: Any, where: str) -> Es:
     _expect(isinstance(every, int) and 1 <= every <= generations, where, "`every` must be a whole number in 1..generations")
     seed = raw.get("seed", 0)
     _expect(isinstance(seed, int) and seed >= 0, where, "`seed` must be a whole number ≥ 0")
+    episodes = raw.get("episodes")
+    _expect(episodes is None or (isinstance(episodes, int) and not isinstance(episodes, bool) and episodes >= 1),
+            where, "`episodes` must be a whole number ≥ 1")
     options = dict(raw.get("options", {}))
     _expect(isinstance(raw.get("options", {}), dict), where, "`options` must be a table of ES settings")
     fields = EsConfig.__dataclass_fields__
@@ -141,7 +148,7 @@ def _load_es(raw: Any, where: str) -> Es:
     _expect(cfg.start_seed in VALIDATION_SEEDS and last in VALIDATION_SEEDS, where,
             f"the flights' starts (eval seeds start-seed .. start-seed + generations - 1 = {cfg.start_seed}..{last}) "
             f"must be validation seeds ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1})")
-    return Es(generations, every, seed, options)
+    return Es(generations, every, seed, options, episodes)
 
 
 @dataclass(frozen=True)
