@@ -10,6 +10,9 @@
 # on seeds 2/3: crash cost 50 lets the clean fraction fall; not run)
 # e1c (TAG=e1c EXTRA="--openings train"): e1a flying the training openings (the pick's task's
 # 0.15 m margin): a pass within 0.15 m of a frame counts as a crash.
+# e1d (session 27; INIT=policies/race1.onnx TAG=e1d EXTRA="--openings train --lap-weight 2000"):
+# e1c's generation 200 (the race1 shipped in session 27) searched on, each second of first lap
+# over 6.8 s costing 4x as much: does a stronger push still buy time where e1c flattened out?
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
