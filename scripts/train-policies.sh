@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Retrains the shipped policies from nothing, each by its recipe (policies/recipes/NAME/recipe.toml,
 # policies/README.md): unattended, resumable (rerun the same command after a kill), the same
-# policy bit for bit from the same command; its log goes beside the policy. Long for the race
-# policies (budgets 1.5 h and 2.5 h of one core): run it in the background (nohup).
+# policy bit for bit from the same command on the same machine (the race recipes' ES stages
+# differ across CPUs: experiments/results/race1-recipe4/README.md); its log goes beside the
+# policy. Long for the race policies (budgets 1.5 h and 2.5 h of one core, on the machine they
+# were timed on): run it in the background (nohup).
 # race1-staged and race3-staged replay the hand-staged routes of the race policies shipped until
 # session 27 (experiments/results/staged/; iteration counts are the ones those runs actually ran,
 # runs stopped by hand at a checkpoint written with the count they reached).
