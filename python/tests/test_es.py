@@ -31,7 +31,7 @@ def test_population_rows_compute_the_policy_with_their_own_weights():
     obs = np.random.default_rng(0).normal(size=(3, 5, pop.obs_dim)).astype(np.float32)
     bumped = pop.theta0.copy()
     bumped[-1] += 0.5  # the last action entry's bias
-    acts = pop.act(pop.unflat(np.stack([pop.theta0, bumped, pop.theta0])), obs)
+    acts = pop.act(pop.members(np.stack([pop.theta0, bumped, pop.theta0])), obs)
     np.testing.assert_allclose(acts[0], pol(obs[0]), atol=1e-5)
     np.testing.assert_allclose(acts[2], pol(obs[2]), atol=1e-5)
     diff = acts[1] - pol(obs[1])

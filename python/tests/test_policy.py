@@ -1,4 +1,4 @@
-"""`slung_train.policy`: the one NumPy evaluator of an exported policy, against references that
+"""`slung_train.policy`: the one Python evaluator of an exported policy, against references that
 do not run it (the Rust runtime, onnx's reference evaluator, a float64 forward from the file's raw
 constants), and the users that run it (`es`, `mppi`, `flight`)."""
 
@@ -103,9 +103,10 @@ def test_rows_are_independent_and_the_batch_shape_is_free():
     pol = policy.OnnxPolicy(SHIPPED[3])
     obs = _observations(pol.obs_dim, rows=6)
     full = pol(obs)
-    # One row at a time is another BLAS kernel: equal to float32 rounding.
-    np.testing.assert_allclose(np.concatenate([pol(obs[i:i + 1]) for i in range(6)]), full, rtol=1e-5, atol=1e-5)
-    np.testing.assert_allclose(pol(obs.reshape(2, 3, -1)).reshape(6, -1), full, rtol=1e-5, atol=1e-5)
+    # A fixed order of arithmetic per row (slung.ExactMlp): one row at a time, or in another
+    # batch shape, gives the same bits.
+    np.testing.assert_array_equal(np.concatenate([pol(obs[i:i + 1]) for i in range(6)]), full)
+    np.testing.assert_array_equal(pol(obs.reshape(2, 3, -1)).reshape(6, -1), full)
 
 
 def test_members_with_the_policy_weights_compute_it_bit_for_bit():
@@ -134,7 +135,7 @@ def test_the_former_evaluators_are_this_one():
     assert mppi.NumpyPolicy is policy.OnnxPolicy and mppi.NumpyMLP is policy.Mlp
     np.testing.assert_array_equal(mppi.NumpyPolicy(str(path))(obs), pol(obs))
     pop = es.Population(str(path))
-    np.testing.assert_array_equal(pop.act(pop.unflat(pop.theta0[None]), obs[None])[0], pol(obs))
+    np.testing.assert_array_equal(pop.act(pop.members(pop.theta0[None]), obs[None])[0], pol(obs))
     assert flight.OnnxPolicy is policy.OnnxPolicy
 
 

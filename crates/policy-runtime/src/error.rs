@@ -86,6 +86,13 @@ pub enum PolicyError {
         /// What tract said.
         message: String,
     },
+    /// The weights given to an [`ExactMlp`](crate::ExactMlp) do not make an MLP: sizes that do
+    /// not chain, a normalizer of the wrong length, a non-positive or non-finite divisor.
+    #[error("bad MLP weights: {message}")]
+    BadWeights {
+        /// What is wrong, naming the layer or array.
+        message: String,
+    },
     /// tract failed while running the model.
     #[error("policy evaluation failed: {message}")]
     Run {

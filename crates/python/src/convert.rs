@@ -182,3 +182,41 @@ pub(crate) unsafe fn view2<'py, T: Element>(
     make_readonly(array.as_any())?;
     Ok(array)
 }
+
+/// The values of a float32 array of `ndim` dimensions, in row-major order, with its shape;
+/// `name` names it in errors (`TypeError` for anything but a float32 ndarray, `ValueError` for
+/// another number of dimensions).
+pub(crate) fn f32_array(
+    name: &str,
+    array: &Bound<'_, PyAny>,
+    ndim: usize,
+) -> PyResult<(Vec<usize>, Vec<f32>)> {
+    let Ok(untyped) = array.cast::<PyUntypedArray>() else {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must be a {ndim}-D numpy.ndarray of dtype float32, got {}",
+            type_name(array)
+        )));
+    };
+    let dtype = untyped.dtype();
+    if !dtype.is_equiv_to(&numpy::dtype::<f32>(array.py())) {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must have dtype float32, got {dtype} (use .astype(np.float32))"
+        )));
+    }
+    if untyped.ndim() != ndim {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have {ndim} dimensions, got shape {}",
+            shape_str(untyped.shape())
+        )));
+    }
+    let shape = untyped.shape().to_vec();
+    let typed = array.cast::<numpy::PyArrayDyn<f32>>()?;
+    let readonly = typed
+        .try_readonly()
+        .map_err(|e| PyValueError::new_err(format!("{name} cannot be read: {e}")))?;
+    let data = match readonly.as_slice() {
+        Ok(slice) if untyped.is_c_contiguous() => slice.to_vec(),
+        _ => readonly.as_array().iter().copied().collect(),
+    };
+    Ok((shape, data))
+}

@@ -25,11 +25,13 @@
 //!
 //! Modules: `vecenv` (the `VecEnv` class), `snapshot` (the `Snapshot` class), `track` (the
 //! `VecEnv.track` dict), `task` (which task a name or path means), `convert` (numpy arrays in
-//! and zero-copy views out), `guard` (panics caught, a poisoned env refusing use). The Python
+//! and zero-copy views out), `guard` (panics caught, a poisoned env refusing use), `mlp` (the `ExactMlp` class: policies'
+//! MLPs in fixed-order float32, the same bits on every CPU). The Python
 //! signatures are in `python/train/slung/slung.pyi`.
 
 mod convert;
 mod guard;
+mod mlp;
 mod snapshot;
 mod task;
 mod track;
@@ -43,5 +45,6 @@ fn slung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<vecenv::PyVecEnv>()?;
     m.add_class::<snapshot::PySnapshot>()?;
+    m.add_class::<mlp::PyExactMlp>()?;
     Ok(())
 }

@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 import slung
-from slung_train.policy import OnnxPolicy, forward_members, task_file
+from slung_train.policy import OnnxPolicy, members, task_file
 
 
 @dataclass(frozen=True)
@@ -93,9 +93,9 @@ class EsConfig:
 
 
 class Population:
-    """The policy's MLP with one set of weights per member, run as batched float32 matmuls
-    (`slung_train.policy.forward_members`: member 0 with the file's weights computes bit for bit
-    what `slung_train.policy.OnnxPolicy` does)."""
+    """The policy's MLP with one set of weights per member, in `slung.ExactMlp`'s fixed-order
+    float32 arithmetic (`slung_train.policy.members`: the same bits on every CPU, and member 0
+    with the file's weights computes bit for bit what `slung_train.policy.OnnxPolicy` does)."""
 
     def __init__(self, path: str):
         policy = OnnxPolicy(path)
@@ -130,10 +130,15 @@ class Population:
             k += n
         return list(zip(tensors[0::2], tensors[1::2]))
 
-    def act(self, layers, obs: np.ndarray) -> np.ndarray:
-        """Actions (P, K, act) of the P members' weights on observations (P, K, obs)
-        (`slung_train.policy.forward_members`)."""
-        return forward_members(self.mean, self.denom, layers, obs)
+    def members(self, theta: np.ndarray) -> slung.ExactMlp:
+        """The exact MLP of the P members `theta` (P, n) (`slung_train.policy.members`): build
+        once per generation, then `act`."""
+        return members(self.mean, self.denom, self.unflat(theta))
+
+    @staticmethod
+    def act(net: slung.ExactMlp, obs: np.ndarray) -> np.ndarray:
+        """Actions (P, K, act) of the P members of `net` (`members`) on observations (P, K, obs)."""
+        return net.forward(np.ascontiguousarray(obs, dtype=np.float32))
 
 
 def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float) -> dict[str, np.ndarray]:
@@ -143,7 +148,7 @@ def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float) -> dict
     n_members, k = theta.shape[0], len(starts)
     for j, snap in enumerate(starts):
         env.restore(list(range(j, n_members * k, k)), snap)
-    layers = pop.unflat(theta)
+    net = pop.members(theta)
     steps = int(round(seconds / env.control_dt))
     ret = np.zeros(n_members * k)
     alive = np.ones(n_members * k, bool)
@@ -151,7 +156,7 @@ def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float) -> dict
     obs_view, rew_view, term_view, trunc_view = env.observations(), env.rewards(), env.terminated(), env.truncated()
     for _ in range(steps):
         obs = obs_view.reshape(n_members, k, -1)
-        action = pop.act(layers, obs).reshape(n_members * k, -1)
+        action = pop.act(net, obs).reshape(n_members * k, -1)
         action[~alive] = 0.0
         env.step(np.ascontiguousarray(action, dtype=np.float32))
         ret += np.where(alive, rew_view, 0.0)
@@ -209,6 +214,15 @@ def export(pop: Population, init: str, theta: np.ndarray, out: Path, command: st
     actor.load_state_dict(sd)
     export_onnx(actor, out, task_spec=infos["task_spec"], task_name=infos["task_name"],
                 iterations=int(infos.get("onnx_iterations", 0)) + generation, train_command=command)
+
+
+def _power(base: float, n: int) -> float:
+    """`base` ** `n` by n multiplications: each rounded exactly, unlike libm's `pow` (whose
+    variants are chosen by CPU), so Adam's bias corrections are the same bits everywhere."""
+    out = 1.0
+    for _ in range(n):
+        out *= base
+    return out
 
 
 def _save_state(path: Path, **arrays) -> None:
@@ -293,7 +307,7 @@ def main(argv: list[str] | None = None) -> dict:
             z_before = z
             m1 = 0.9 * m1 + 0.1 * grad
             m2 = 0.999 * m2 + 0.001 * grad**2
-            z = z + cfg.lr * (m1 / (1 - 0.9**gen)) / (np.sqrt(m2 / (1 - 0.999**gen)) + 1e-8)
+            z = z + cfg.lr * (m1 / (1 - _power(0.9, gen))) / (np.sqrt(m2 / (1 - _power(0.999, gen))) + 1e-8)
             fl = flights["first_lap"][0]
             summary = {
                 "generation": gen,

@@ -1,21 +1,28 @@
-"""The one NumPy evaluator of an exported slung policy: reading the ONNX file, and its forward pass.
+"""The one Python evaluator of an exported slung policy: reading the ONNX file, and its forward pass.
 
 An exported policy (`slung_train.export`) is the graph ``Sub(obs, mean)``, ``Div(·, denom)``,
 then ``Gemm`` layers with an ``Elu`` (alpha 1) between them, ending in a ``Gemm``: the actor's
 observation normalizer and MLP, the deterministic action mean, not clipped (the env clips to
 [-1, 1]). `read_policy` reads those constants back (refusing any other graph with a
-`ValueError` naming what differs) and `Mlp` runs them in float32 NumPy:
+`ValueError` naming what differs) and `Mlp` runs them in float32:
 
     x = (obs - mean) / denom;   x = elu(x @ W_i.T + b_i) for each hidden layer;   x @ W_L.T + b_L
 
 with ``elu(x) = x`` for x > 0, else ``expm1(x)``. Observations and actions are in the task's
 units as the env gives and takes them (actions normalized to [-1, 1] per entry).
 
+The arithmetic is `slung.ExactMlp`'s (Rust, `slung_policy_runtime::ExactMlp`): every product
+and sum rounded to float32 in one fixed order (the products of a layer summed in input order,
+then the bias), ``expm1`` from musl's libm, no CPU-dispatched kernel. So a policy gives the same
+bits on every CPU; numpy's matmul (OpenBLAS picks its kernels by CPU) and ``np.expm1`` (SIMD
+variants by CPU) did not, and the ES stage's search went elsewhere from one machine to the next
+(experiments/results/exact-mlp/).
+
 Users: `OnnxPolicy` is the deterministic policy of a file (the planner `slung_train.mppi`, the
 flight report `slung_train.flight`); `Mlp` also runs a critic read from a checkpoint
-(`slung_train.mppi.load_critic`); `forward_members` runs one set of weights per member at once
-(the ES population, `slung_train.es`). All of them are this arithmetic, so a member with the
-policy's own weights computes bit for bit what `OnnxPolicy` does.
+(`slung_train.mppi.load_critic`); `members` / `forward_members` run one set of weights per member
+at once (the ES population, `slung_train.es`). All of them are this arithmetic, so a member with
+the policy's own weights computes bit for bit what `OnnxPolicy` does.
 
 The Rust runtime (tract, `slung eval`) computes the same function to float32 rounding
 (python/tests/test_policy.py holds them within 1e-5).
@@ -33,6 +40,8 @@ import numpy as np
 import onnx
 from onnx import numpy_helper
 
+import slung
+
 #: rsl-rl's `EmpiricalNormalization` default epsilon, added to the std in the exported graph:
 #: the graph divides by ``std + NORMALIZER_EPS``.
 NORMALIZER_EPS = 1e-2
@@ -42,34 +51,46 @@ Layer = tuple[np.ndarray, np.ndarray]
 
 
 def elu(x: np.ndarray) -> np.ndarray:
-    """ELU with alpha 1, as the exported graph's ``Elu``: x for x > 0, else expm1(x)."""
+    """ELU with alpha 1, as the exported graph's ``Elu``: x for x > 0, else expm1(x) (numpy's;
+    a reference for tests: the evaluator's own is `slung.ExactMlp`'s)."""
     return np.where(x > 0, x, np.expm1(np.minimum(x, 0)))
+
+
+def members(mean: np.ndarray, denom: np.ndarray, layers: Sequence[Layer]) -> slung.ExactMlp:
+    """The exact MLP (`slung.ExactMlp`) of P members' `layers` [(W (P, out, in), b (P, out))]
+    behind the shared normalizer ``(obs - mean) / denom``; its ``forward(obs)`` maps
+    (P, K, obs_dim) float32 to (P, K, out_dim), member p running its own weights on obs[p].
+    Build it once per set of weights: it transposes them."""
+    return slung.ExactMlp(
+        np.asarray(mean, np.float32).reshape(-1),
+        np.asarray(denom, np.float32).reshape(-1),
+        [np.asarray(w, np.float32) for w, _ in layers],
+        [np.asarray(b, np.float32) for _, b in layers],
+    )
+
+
+def _rows(net: slung.ExactMlp, obs: np.ndarray) -> np.ndarray:
+    """`net` (one member) on observations (..., obs_dim): outputs (..., out_dim) float32."""
+    obs = np.asarray(obs, np.float32)
+    if obs.ndim == 0 or obs.shape[-1] != net.obs_dim:
+        raise ValueError(f"observations must have shape (..., {net.obs_dim}), got {obs.shape}")
+    lead = obs.shape[:-1]
+    return net.forward(obs.reshape(1, -1, net.obs_dim)).reshape(*lead, net.act_dim)
 
 
 def forward(mean: np.ndarray, denom: np.ndarray, layers: Sequence[Layer], obs: np.ndarray) -> np.ndarray:
     """The MLP on observations `obs` (..., obs_dim): ``(obs - mean) / denom``, then the linear
-    `layers` with ELU between them (none after the last). Returns (..., out_dim) float32 for
-    float32 inputs."""
-    x = (np.asarray(obs, np.float32) - mean) / denom
-    last = len(layers) - 1
-    for i, (w, b) in enumerate(layers):
-        x = x @ w.T + b
-        if i < last:
-            x = elu(x)
-    return x
+    `layers` [(W (out, in), b (out,))] with ELU between them (none after the last). Returns
+    (..., out_dim) float32, in `slung.ExactMlp`'s arithmetic."""
+    return _rows(members(mean, denom, [(w[None], np.asarray(b)[None]) for w, b in layers]), obs)
 
 
 def forward_members(mean: np.ndarray, denom: np.ndarray, layers: Sequence[Layer], obs: np.ndarray) -> np.ndarray:
     """The MLP with one set of weights per member: `layers` [(W (P, out, in), b (P, out))],
     observations (P, K, obs_dim), actions (P, K, out_dim); member p runs its own weights on its
-    own K observations (the normalizer is shared). Batched float32 matmuls."""
-    x = (obs - mean) / denom
-    last = len(layers) - 1
-    for i, (w, b) in enumerate(layers):
-        x = np.matmul(x, w.transpose(0, 2, 1)) + b[:, None, :]
-        if i < last:
-            x = elu(x)
-    return x
+    own K observations (the normalizer is shared). `members(...)` once, then its ``forward``,
+    is the same without rebuilding."""
+    return members(mean, denom, layers).forward(np.asarray(obs, np.float32))
 
 
 class Mlp:
@@ -85,10 +106,11 @@ class Mlp:
         self.denom = np.asarray(denom, np.float32).reshape(-1)
         self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
         self.obs_dim, self.out_dim = self.layers[0][0].shape[1], self.layers[-1][0].shape[0]
+        self._net = members(self.mean, self.denom, [(w[None], b[None]) for w, b in self.layers])
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Outputs (..., out_dim) of observations (..., obs_dim)."""
-        return forward(self.mean, self.denom, self.layers, obs)
+        return _rows(self._net, obs)
 
 
 class OnnxPolicy(Mlp):
