@@ -11,7 +11,10 @@
 #       lap over 5.80 s (about 16 minutes).
 # Each stage resumes from its state.npz and is skipped when its export exists; the final policy
 # is copied to OUT (default runs/es/race3.onnx). The runs are deterministic: the same commands
-# give the same weights, bit for bit.
+# give the same weights, bit for bit. They no longer give the staged race3's weights: those ES
+# stages ran with the population's actions from numpy (matmul and expm1 kernels chosen by CPU),
+# and since session 28 it runs on slung.ExactMlp (fixed-order float32, the same bits on every
+# CPU: experiments/results/exact-mlp/), so the searches now take other (machine-independent) paths.
 # Usage: [FINAL=80 OUT=runs/es/race3.onnx] scripts/race3-es.sh
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"

@@ -104,3 +104,25 @@ class Snapshot:
     @property
     def previous_action(self) -> npt.NDArray[np.float32]: ...
     def with_training(self, training: bool) -> Snapshot: ...
+
+class ExactMlp:
+    """An MLP (normalizer ``(obs - mean) / denom``, linear layers, ELU between them) with one set
+    of weights per member, in fixed-order float32 arithmetic: the same bits on every CPU
+    (slung_policy_runtime::ExactMlp). weights[k]: (members, out, in) float32; biases[k]:
+    (members, out) float32."""
+
+    def __init__(
+        self,
+        mean: npt.NDArray[np.float32],
+        denom: npt.NDArray[np.float32],
+        weights: Sequence[npt.NDArray[np.float32]],
+        biases: Sequence[npt.NDArray[np.float32]],
+    ) -> None: ...
+    def forward(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+        """(members, rows, obs_dim) -> (members, rows, act_dim); member p runs its weights on obs[p]."""
+    @property
+    def members(self) -> int: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def act_dim(self) -> int: ...

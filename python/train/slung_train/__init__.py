@@ -3,8 +3,8 @@
 Modules: `slung_train.env` (the rsl-rl `VecEnv` adapter), `slung_train.train` (the training
 script, ``python -m slung_train.train``: `cli`, `runner`, `finetune`), `slung_train.checkpoint`
 (training checkpoints), `slung_train.export` (ONNX export of a policy or a checkpoint,
-``python -m slung_train.export``), `slung_train.policy` (the NumPy evaluator of an exported
-policy), `slung_train.onnx_import` (an exported policy back into a checkpoint), and the tools
+``python -m slung_train.export``), `slung_train.policy` (the evaluator of an exported
+policy, on `slung.ExactMlp`), `slung_train.onnx_import` (an exported policy back into a checkpoint), and the tools
 `scan`, `flight`, `pointmass`, `reference`, `mppi`, `distill`, `es` (python/README.md).
 """
 
