@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Retrains the shipped policies from nothing, each by its recipe (policies/recipes/NAME/recipe.toml,
 # policies/README.md): unattended, resumable (rerun the same command after a kill), the same
-# policy bit for bit from the same command on the same machine (the race recipes' ES stages
-# differ across CPUs: experiments/results/race1-recipe4/README.md); its log goes beside the
+# policy bit for bit from the same command (tested on one machine; the PPO stages gave the same
+# weights on two machines, and the ES stages' population runs on slung.ExactMlp, the same bits on
+# every CPU, since session 28: experiments/results/exact-mlp/); its log goes beside the
 # policy. Long for the race policies (budgets 1.5 h and 2.5 h of one core, on the machine they
 # were timed on): run it in the background (nohup).
 # race1-staged and race3-staged replay the hand-staged routes of the race policies shipped until
