@@ -131,6 +131,29 @@ def test_a_run_resumes_where_it_stopped_and_exports_what_it_flies(tmp_path, caps
     assert f"best: {straight / 'es_3.onnx'}" in capsys.readouterr().out
 
 
+def test_threads_change_nothing_but_the_wall_time(tmp_path):
+    """Two threads (the flights' env and the population's actions split in two groups) give the
+    same scores, state and exported weights as one, bit for bit."""
+    common = ["--population", "6", "--starts", "3", "--seconds", "0.6", "--sigma", "0.02", "--lr", "0.01",
+              "--export-every", "2"]
+    one, two = tmp_path / "one", tmp_path / "two"
+    es.main([RACE3, "--out", str(one), "--generations", "2", *common])
+    es.main([RACE3, "--out", str(two), "--generations", "2", "--threads", "2", *common])
+    a, b = np.load(one / "state.npz"), np.load(two / "state.npz")
+    np.testing.assert_array_equal(a["z"], b["z"])
+    assert np.abs(a["z"]).max() > 0
+
+    def scores(d):
+        return [{k: v for k, v in json.loads(line).items() if k != "wall_s"} for line in (d / "log.jsonl").read_text().splitlines()]
+
+    assert scores(one) == scores(two)
+    np.testing.assert_array_equal(es.Population(str(one / "es_2.onnx")).theta0, es.Population(str(two / "es_2.onnx")).theta0)
+    pop = es.Population(RACE3)
+    theta = np.stack([pop.theta0, pop.theta0 * 1.01, pop.theta0 * 0.99])
+    obs = np.random.default_rng(0).normal(size=(3, 4, pop.obs_dim)).astype(np.float32)
+    np.testing.assert_array_equal(pop.act(pop.members(theta, 3), obs), pop.act(pop.members(theta), obs))
+
+
 def test_a_policy_for_another_task_is_refused(tmp_path):
     with pytest.raises(SystemExit, match="obs 72"):
         es.main([RACE3, "--out", str(tmp_path / "x"), "--generations", "1", "--task", "race1"])

@@ -298,6 +298,18 @@ def test_es_stage_killed_and_rerun_gives_the_uninterrupted_result(
     _same_es(ref, _es_fingerprint(out))
 
 
+def test_es_stage_on_two_threads_gives_the_same_result(
+    reference_es: tuple[Path, dict[str, object]], tmp_path: Path
+) -> None:
+    """`[es] threads = 2` changes the wall time only: the same state, exports and choice."""
+    recipe, ref = reference_es
+    two = _write(tmp_path, recipe.read_text().replace("episodes = 3\n", "episodes = 3\nthreads = 2\n"))
+    assert "threads = 2" in two.read_text()
+    _run(two, tmp_path / "run")
+    _same_es(ref, _es_fingerprint(tmp_path / "run"))
+    assert "--threads 2" in json.loads((tmp_path / "run" / "es" / "config.json").read_text())["command"]
+
+
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
@@ -310,6 +322,8 @@ def test_es_stage_killed_and_rerun_gives_the_uninterrupted_result(
         (("seed = 5", "seed = 5\nfoo = 1"), "unknown field `foo`"),
         (("episodes = 3", "episodes = 0"), "`episodes` must be a whole number ≥ 1"),
         (("episodes = 3", 'episodes = "many"'), "`episodes` must be a whole number ≥ 1"),
+        (("episodes = 3", "episodes = 3\nthreads = 0"), "`threads` must be a whole number ≥ 1"),
+        (("episodes = 3", 'episodes = 3\nthreads = "two"'), "`threads` must be a whole number ≥ 1"),
     ],
 )
 def test_bad_es_stages_are_refused_by_name(tmp_path: Path, edit: tuple[str, str], message: str) -> None:

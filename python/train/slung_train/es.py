@@ -40,6 +40,7 @@ import os
 import shlex
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -130,25 +131,49 @@ class Population:
             k += n
         return list(zip(tensors[0::2], tensors[1::2]))
 
-    def members(self, theta: np.ndarray) -> slung.ExactMlp:
-        """The exact MLP of the P members `theta` (P, n) (`slung_train.policy.members`): build
-        once per generation, then `act`."""
-        return members(self.mean, self.denom, self.unflat(theta))
+    def members(self, theta: np.ndarray, threads: int = 1) -> Members:
+        """The exact MLP of the P members `theta` (P, n) (`slung_train.policy.members`), split
+        into `threads` groups of members evaluated at once: build once per generation, then
+        `act`."""
+        return Members([members(self.mean, self.denom, self.unflat(theta[chunk]))
+                        for chunk in np.array_split(np.arange(theta.shape[0]), min(threads, theta.shape[0]))])
 
     @staticmethod
-    def act(net: slung.ExactMlp, obs: np.ndarray) -> np.ndarray:
+    def act(net: Members, obs: np.ndarray) -> np.ndarray:
         """Actions (P, K, act) of the P members of `net` (`members`) on observations (P, K, obs)."""
-        return net.forward(np.ascontiguousarray(obs, dtype=np.float32))
+        return net(np.ascontiguousarray(obs, dtype=np.float32))
 
 
-def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float) -> dict[str, np.ndarray]:
+class Members:
+    """Groups of consecutive members (`slung.ExactMlp` each), run on their own threads when
+    there are several (`ExactMlp.forward` releases the GIL). Each member's arithmetic is its own,
+    so the actions are the same bits for any number of groups."""
+
+    def __init__(self, nets: list[slung.ExactMlp]):
+        self.nets = nets
+        self.bounds = np.cumsum([0] + [n.members for n in nets])
+        self.pool = ThreadPoolExecutor(len(nets)) if len(nets) > 1 else None
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if self.pool is None:
+            return self.nets[0].forward(obs)
+        parts = self.pool.map(lambda i: self.nets[i].forward(obs[self.bounds[i]:self.bounds[i + 1]]),
+                              range(len(self.nets)))
+        return np.concatenate(list(parts))
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float, threads: int = 1) -> dict[str, np.ndarray]:
     """Flies every member (rows of `theta`) from every start snapshot in `env` (P·K envs, no
-    auto reset); returns per member and start: summed reward, crashed, first lap [s, NaN if
-    none], laps and gates passed."""
+    auto reset), the members' actions computed on `threads` threads; returns per member and
+    start: summed reward, crashed, first lap [s, NaN if none], laps and gates passed."""
     n_members, k = theta.shape[0], len(starts)
     for j, snap in enumerate(starts):
         env.restore(list(range(j, n_members * k, k)), snap)
-    net = pop.members(theta)
+    net = pop.members(theta, threads)
     steps = int(round(seconds / env.control_dt))
     ret = np.zeros(n_members * k)
     alive = np.ones(n_members * k, bool)
@@ -165,6 +190,7 @@ def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float) -> dict
         alive &= ~done
         if not alive.any():
             break
+    net.close()
     snaps = [env.snapshot(i) for i in range(n_members * k)]
     shape = (n_members, k)
     return {
@@ -239,6 +265,8 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--generations", type=int, required=True, help="run until this many generations in all")
     ap.add_argument("--seed", type=int, default=0, help="seed of the perturbations")
     ap.add_argument("--export-every", type=int, default=10, help="write OUT/es_G.onnx every this many generations")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="threads for the flights and the population's actions (the result is the same for any)")
     for f in EsConfig.__dataclass_fields__.values():
         ap.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
     args = ap.parse_args(argv)
@@ -247,8 +275,8 @@ def main(argv: list[str] | None = None) -> dict:
         cfg.validate()
     except ValueError as e:
         ap.error(str(e))
-    if args.generations < 1 or args.export_every < 1:
-        ap.error("--generations and --export-every must be >= 1")
+    if args.generations < 1 or args.export_every < 1 or args.threads < 1:
+        ap.error("--generations, --export-every and --threads must be >= 1")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     command = "python -m slung_train.es " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
@@ -284,7 +312,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     export_due()
     with spec as task, open(out / "log.jsonl", "a") as log:
-        env = slung.VecEnv(task, num_envs=members * cfg.starts, seed=0, threads=1, mode="eval", auto_reset=False)
+        env = slung.VecEnv(task, num_envs=members * cfg.starts, seed=0, threads=args.threads, mode="eval",
+                           auto_reset=False)
         if (env.num_obs, env.num_actions) != (pop.obs_dim, pop.act_dim):
             raise SystemExit(f"{args.init} takes (obs {pop.obs_dim}, actions {pop.act_dim}), the task gives "
                              f"({env.num_obs}, {env.num_actions})")
@@ -298,7 +327,7 @@ def main(argv: list[str] | None = None) -> dict:
             centre = pop.theta0 + pop.scale * z.astype(np.float32)
             step = cfg.sigma * pop.scale * eps
             theta = np.concatenate([centre[None], centre + step, centre - step]).astype(np.float32)
-            flights = fly(pop, theta, env, starts, cfg.seconds)
+            flights = fly(pop, theta, env, starts, cfg.seconds, args.threads)
             sc = scores(cfg, flights)
             ranks = centred_ranks(sc[1:])
             grad = ((ranks[:pairs] - ranks[pairs:])[:, None] * eps).sum(axis=0) / (2 * pairs * cfg.sigma)

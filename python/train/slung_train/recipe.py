@@ -273,6 +273,8 @@ class Runner:
         d.mkdir(parents=True, exist_ok=True)
         argv = [str(init), "--out", str(d), "--generations", str(es.generations), "--seed", str(es.seed),
                 "--export-every", str(es.every), *es.argv()]
+        if es.threads > 1:
+            argv += ["--threads", str(es.threads)]
         print(f"[es] python -m slung_train.es {shlex.join(argv)}", flush=True)
         log_file = d / "es.log"
         t0 = time.perf_counter()

@@ -101,6 +101,10 @@ class Es:
     #: rule); None: `[select]`'s. A search that trades clearance for speed needs more than the
     #: PPO selection's to tell a 0.92 clean fraction from a 0.99 one.
     episodes: int | None = None
+    #: Threads for the stage's flights and its population's actions (`python -m slung_train.es
+    #: --threads`); the result is the same bits for any number (tested), only the wall time
+    #: changes. 1: the stage uses one core, like the PPO stages.
+    threads: int = 1
 
     def argv(self) -> list[str]:
         """The settings as `python -m slung_train.es` arguments."""
@@ -111,7 +115,7 @@ class Es:
 
 
 #: The `[es]` table's fields.
-ES_FIELDS = {"generations", "every", "seed", "options", "episodes"}
+ES_FIELDS = {"generations", "every", "seed", "options", "episodes", "threads"}
 
 
 def _load_es(raw: Any, where: str) -> Es:
@@ -128,6 +132,9 @@ def _load_es(raw: Any, where: str) -> Es:
     episodes = raw.get("episodes")
     _expect(episodes is None or (isinstance(episodes, int) and not isinstance(episodes, bool) and episodes >= 1),
             where, "`episodes` must be a whole number ≥ 1")
+    threads = raw.get("threads", 1)
+    _expect(isinstance(threads, int) and not isinstance(threads, bool) and threads >= 1, where,
+            "`threads` must be a whole number ≥ 1")
     options = dict(raw.get("options", {}))
     _expect(isinstance(raw.get("options", {}), dict), where, "`options` must be a table of ES settings")
     fields = EsConfig.__dataclass_fields__
@@ -148,7 +155,7 @@ def _load_es(raw: Any, where: str) -> Es:
     _expect(cfg.start_seed in VALIDATION_SEEDS and last in VALIDATION_SEEDS, where,
             f"the flights' starts (eval seeds start-seed .. start-seed + generations - 1 = {cfg.start_seed}..{last}) "
             f"must be validation seeds ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1})")
-    return Es(generations, every, seed, options, episodes)
+    return Es(generations, every, seed, options, episodes, threads)
 
 
 @dataclass(frozen=True)
