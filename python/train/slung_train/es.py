@@ -179,18 +179,20 @@ def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float, threads
     alive = np.ones(n_members * k, bool)
     crashed = np.zeros(n_members * k, bool)
     obs_view, rew_view, term_view, trunc_view = env.observations(), env.rewards(), env.terminated(), env.truncated()
-    for _ in range(steps):
-        obs = obs_view.reshape(n_members, k, -1)
-        action = pop.act(net, obs).reshape(n_members * k, -1)
-        action[~alive] = 0.0
-        env.step(np.ascontiguousarray(action, dtype=np.float32))
-        ret += np.where(alive, rew_view, 0.0)
-        done = alive & (term_view.astype(bool) | trunc_view.astype(bool))
-        crashed |= alive & term_view.astype(bool)
-        alive &= ~done
-        if not alive.any():
-            break
-    net.close()
+    try:
+        for _ in range(steps):
+            obs = obs_view.reshape(n_members, k, -1)
+            action = pop.act(net, obs).reshape(n_members * k, -1)
+            action[~alive] = 0.0
+            env.step(np.ascontiguousarray(action, dtype=np.float32))
+            ret += np.where(alive, rew_view, 0.0)
+            done = alive & (term_view.astype(bool) | trunc_view.astype(bool))
+            crashed |= alive & term_view.astype(bool)
+            alive &= ~done
+            if not alive.any():
+                break
+    finally:
+        net.close()
     snaps = [env.snapshot(i) for i in range(n_members * k)]
     shape = (n_members, k)
     return {
