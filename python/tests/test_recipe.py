@@ -183,6 +183,55 @@ def test_same_command_twice_gives_the_same_policy(reference: tuple[Path, dict[st
     _same_weights(ref, first)  # and the same weights as a run elsewhere
 
 
+#: Two race1 stages at the shipped recipes' sizes (128 x 128 networks, 100 envs x 64 steps, four
+#: mini-batches), the second resumed from the first, on the threads `{threads}`.
+SIZED = """\
+description = "test: race1 at the shipped sizes on {threads} threads"
+budget_s = 120
+segment = 2
+[defaults]
+envs = 100
+steps-per-env = 64
+epochs = 2
+mini-batches = 4
+threads = {threads}
+torch-threads = {threads}
+set = ["sim.substeps=4", "task.race.observe_gates=2"]
+[[stage]]
+name = "a"
+task = "race1"
+iterations = 2
+[[stage]]
+name = "b"
+task = "race1"
+from = "a"
+iterations = 2
+seed = 3
+[select]
+rule = "race"
+episodes = 2
+seed = 1000
+stages = ["b"]
+"""
+
+
+def test_two_threads_give_the_same_checkpoints(tmp_path: Path) -> None:
+    """`threads = 2` and `torch-threads = 2` (the env's rayon pool and torch's intra-op threads)
+    change the wall time only: the same checkpoints, bit for bit, as one thread, at the sizes the
+    shipped race recipes train at (where torch does split its work)."""
+    if not slung_bin().is_file():
+        pytest.skip(f"no slung binary at {slung_bin()}")
+    runs = {}
+    for threads in (1, 2):
+        out = tmp_path / f"t{threads}"
+        _run(_write(tmp_path, SIZED.format(threads=threads)), out)
+        summary = json.loads((out / "b" / "train_summary.json").read_text())
+        assert (summary["threads"], summary["torch_threads"]) == (threads, threads)
+        runs[threads] = _fingerprint(out)
+    assert sorted(runs[1]) == ["a/model_0.pt", "a/model_1.pt", "b/model_3.pt", "policy"]
+    _same_weights(runs[1], runs[2])
+
+
 @pytest.mark.parametrize("kill_when", ["a/segment_001.log", "b/segment_000.log", "c/segment_000.log", "select"])
 def test_killed_and_rerun_gives_the_uninterrupted_result(
     reference: tuple[Path, dict[str, object]], tmp_path: Path, kill_when: str
