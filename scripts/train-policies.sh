@@ -4,7 +4,7 @@
 # policy bit for bit from the same command (tested on one machine; the PPO stages gave the same
 # weights on two machines, and the ES stages' population runs on slung.ExactMlp, the same bits on
 # every CPU, since session 28: experiments/results/exact-mlp/); its log goes beside the
-# policy. The recipes run on both cores (the same bits as on one). Long for the race policies
+# policy. The race recipes run on both cores (the same bits as on one). Long for them
 # (budgets 1.5 h and 2.5 h of a 2-core machine): run it in the background (nohup).
 # race1-staged and race3-staged replay the hand-staged routes of the race policies shipped until
 # session 27 (experiments/results/staged/; iteration counts are the ones those runs actually ran,
