@@ -159,6 +159,23 @@ def test_a_policy_for_another_task_is_refused(tmp_path):
         es.main([RACE3, "--out", str(tmp_path / "x"), "--generations", "1", "--task", "race1"])
 
 
+def test_a_bad_task_override_is_refused_by_name(tmp_path):
+    with pytest.raises(SystemExit, match="train_gate_margin_m"):
+        es.main([RACE3, "--out", str(tmp_path / "x"), "--generations", "1", "--set", "task.race.train_gate_margin_m=-1"])
+
+
+def test_a_task_override_changes_the_flights(tmp_path):
+    """`--set task.race.train_gate_margin_m=0.7` with `--openings train`: the first gate is a wall."""
+    common = ["--population", "2", "--starts", "1", "--seconds", "1.0", "--export-every", "1", "--openings", "train"]
+    es.main([RACE3, "--out", str(tmp_path / "a"), "--generations", "1", *common])
+    es.main([RACE3, "--out", str(tmp_path / "b"), "--generations", "1", *common,
+             "--set", "task.race.train_gate_margin_m=0.7"])
+    rows = [json.loads((tmp_path / d / "log.jsonl").read_text()) for d in ("a", "b")]
+    assert rows[0]["centre_crashes"] == 0 and rows[0]["centre_gates_mean"] >= 1
+    assert rows[1]["centre_crashes"] == 1 and rows[1]["centre_gates_mean"] == 0
+    assert json.loads((tmp_path / "b" / "config.json").read_text())["overrides"] == ["task.race.train_gate_margin_m=0.7"]
+
+
 def test_train_openings_make_a_near_miss_a_crash(tmp_path):
     """With `openings = "train"` the flights fly as training episodes, against openings shrunk by
     the task's margin: a margin wider than half the opening turns the first gate into a wall."""

@@ -373,7 +373,75 @@ def test_es_stage_on_two_threads_gives_the_same_result(
         (("episodes = 3", 'episodes = "many"'), "`episodes` must be a whole number ≥ 1"),
         (("episodes = 3", "episodes = 3\nthreads = 0"), "`threads` must be a whole number ≥ 1"),
         (("episodes = 3", 'episodes = 3\nthreads = "two"'), "`threads` must be a whole number ≥ 1"),
+        (("episodes = 3", 'episodes = 3\nset = "task.race.train_gate_margin_m=0.05"'), "`set` must be a list"),
+        (("episodes = 3", 'episodes = 3\nset = ["task.race.train_gate_margin_m"]'), "`set` must be a list"),
+        (("episodes = 3", 'episodes = 3\nstart = "fastest"'), "`start` must be a table"),
+        (("episodes = 3", 'episodes = 3\nstart = { rule = "quickest" }'), "`start.rule` must be one of pick, fastest"),
+        (("episodes = 3", 'episodes = 3\nstart = { rule = "fastest", min-clean = 1.5 }'),
+         "`start.min-clean` must be a fraction in [0, 1]"),
+        (("episodes = 3", 'episodes = 3\nstart = { rule = "pick", min-clean = 0.5 }'),
+         "`start.min-clean` goes with rule \"fastest\""),
+        (("episodes = 3", 'episodes = 3\nstart = { rule = "fastest", clean = 0.5 }'), "unknown field `clean`"),
     ],
 )
 def test_bad_es_stages_are_refused_by_name(tmp_path: Path, edit: tuple[str, str], message: str) -> None:
     _refused(tmp_path, SHORT_ES, edit, message)
+
+
+def test_es_start_rule_takes_the_fastest_candidate_that_is_clean_enough() -> None:
+    def row(stage: str, it: int, clean: float, first: float | None) -> dict[str, object]:
+        return {"stage": stage, "iteration": it, "clean_fraction": clean, "first_lap_s": {"median": first}}
+
+    table = [row("slow", 1, 1.0, 7.3), row("fast", 2, 0.88, 7.02), row("faster", 3, 0.52, 6.97),
+             row("nolap", 4, 1.0, None), row("tie", 5, 0.9, 7.02)]
+    pick = ("slow", 1)
+    fastest = lambda c: rc.EsStart("fastest", c)  # noqa: E731
+    assert rc.es_start(None, table, pick) == pick
+    assert rc.es_start(rc.EsStart("pick"), table, pick) == pick
+    assert rc.es_start(fastest(0.85), table, pick) == ("fast", 2)  # the tie goes to the earlier
+    assert rc.es_start(fastest(0.5), table, pick) == ("faster", 3)
+    assert rc.es_start(fastest(0.95), table, pick) == ("slow", 1)
+    # None clean enough (or none with a lap): the selection's pick.
+    assert rc.es_start(fastest(1.0), table[1:], ("fast", 2)) == ("fast", 2)
+
+
+def test_es_stage_starts_where_its_rule_says_and_flies_its_overrides(tmp_path: Path) -> None:
+    """`[es] start`: the stage starts from the candidate its rule chooses on the selection's
+    validation table, not the pick, and the selection after it weighs the pick, that start and
+    the exports; `[es] set` reaches the flights' task. The validation reports are written here
+    (the runner reuses the reports it finds): a_1 clean and slow, a_3 fast and less clean."""
+    if not slung_bin().is_file():
+        pytest.skip(f"no slung binary at {slung_bin()}")
+    text = (SHORT_ES.replace("iterations = 2\n[select]", "iterations = 4\n[select]")
+            .replace('stages = ["a"]', 'stages = ["a"]\nevery = 2')
+            .replace("generations = 6\nevery = 2", "generations = 2\nevery = 1")
+            .replace("episodes = 3\n", 'episodes = 3\nset = ["task.race.train_gate_margin_m=0.05"]\n'
+                     'start = { rule = "fastest", min-clean = 0.4 }\n')
+            .replace("sigma = 0.05", 'sigma = 0.05, openings = "train"'))
+    recipe = _write(tmp_path, text)
+    r = rc.load(str(recipe))
+    assert r.es is not None and r.es.start == rc.EsStart("fastest", 0.4)
+    assert r.es.argv()[-2:] == ["--set", "task.race.train_gate_margin_m=0.05"]
+    out = tmp_path / "run"
+    runner = rc.Runner(r, out, slung=str(slung_bin()))
+    runner.run_stages()
+    fake = {1: (1.0, 0, 8.0), 3: (0.5, 1, 7.0)}
+    for it, (clean, crashes, first) in fake.items():
+        runner.evaluate("a", it)  # exports the candidate and writes its real report
+        report = out / "select" / f"a_{it}.e2.s1000.json"
+        rep = json.loads(report.read_text())
+        rep.update(clean_fraction=clean, crashes=crashes, first_lap_s={"median": first, "p10": first, "p90": first})
+        report.write_text(json.dumps(rep))
+    _run(recipe, out)
+    log = json.loads((out / "recipe_log.json").read_text())
+    assert log["select"]["chosen"] == {"stage": "a", "iteration": 1}  # the "race" rule: cleanest
+    assert log["es"]["init"] == {"stage": "a", "iteration": 3}  # the start rule: fastest ≥ 0.4 clean
+    cfg = json.loads((out / "es" / "config.json").read_text())
+    assert cfg["init"].endswith("select/a_3.onnx") and cfg["overrides"] == ["task.race.train_gate_margin_m=0.05"]
+    from slung_train.es import Population
+
+    start = Population(str(out / "select" / "a_3.onnx")).theta0
+    assert np.abs(Population(str(out / "es" / "es_2.onnx")).theta0 - start).max() > 0
+    rows = log["es"]["select"]["candidates"]
+    assert [(r["stage"], r["iteration"]) for r in rows] == [("a", 1), ("a", 3), ("es", 1), ("es", 2)]
+    assert "es from a 3: 2 generations" in (out / "recipe.log").read_text()

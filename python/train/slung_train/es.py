@@ -10,7 +10,9 @@ scored exactly as it would be evaluated, deterministically, crashes included.
 One generation:
 - draws `starts` eval starts (eval mode, seed `start_seed + generation`: fresh starts every
   generation, never the seeds 0 and 1 that `slung eval` reports), flown against the real
-  openings or, with `--openings train`, against those shrunk by the task's training margin;
+  openings or, with `--openings train`, against those shrunk by the task's training margin
+  (the policy's own task or `--task`, with `--set key.path=value` overrides, e.g.
+  `--set task.race.train_gate_margin_m=0.05`);
 - flies the current weights (member 0) and `population` perturbed copies, `θ ± σ s ε` in
   antithetic pairs, from each of those starts for `seconds` (all in one vectorized env); `s` is
   each weight tensor's RMS, so σ is relative;
@@ -264,6 +266,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("init", help="exported ONNX policy to start from (its task is flown unless --task)")
     ap.add_argument("--out", required=True, help="run directory (state.npz, log.jsonl, es_G.onnx)")
     ap.add_argument("--task", help="task file or built-in name to fly (default: the policy's own)")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a field of the flown task, e.g. --set task.race.train_gate_margin_m=0.05 "
+                         "(TOML value; repeatable; the exports keep the init's task)")
     ap.add_argument("--generations", type=int, required=True, help="run until this many generations in all")
     ap.add_argument("--seed", type=int, default=0, help="seed of the perturbations")
     ap.add_argument("--export-every", type=int, default=10, help="write OUT/es_G.onnx every this many generations")
@@ -299,7 +304,7 @@ def main(argv: list[str] | None = None) -> dict:
         z, m1, m2, gen = st["z"], st["m1"], st["m2"], int(st["generation"])
         print(f"resuming {out} at generation {gen}", flush=True)
     with open(out / "config.json", "w") as fh:
-        json.dump({"init": args.init, "command": command, **asdict(cfg)}, fh, indent=1)
+        json.dump({"init": args.init, "command": command, "overrides": args.overrides, **asdict(cfg)}, fh, indent=1)
     spec = contextlib.nullcontext(args.task) if args.task else task_file(pop.task_spec)
     pairs = cfg.population // 2
     members = 1 + cfg.population
@@ -314,8 +319,11 @@ def main(argv: list[str] | None = None) -> dict:
 
     export_due()
     with spec as task, open(out / "log.jsonl", "a") as log:
-        env = slung.VecEnv(task, num_envs=members * cfg.starts, seed=0, threads=args.threads, mode="eval",
-                           auto_reset=False)
+        try:
+            env = slung.VecEnv(task, num_envs=members * cfg.starts, seed=0, threads=args.threads, mode="eval",
+                               auto_reset=False, overrides=args.overrides)
+        except ValueError as e:
+            raise SystemExit(f"es: the task to fly: {e}") from None
         if (env.num_obs, env.num_actions) != (pop.obs_dim, pop.act_dim):
             raise SystemExit(f"{args.init} takes (obs {pop.obs_dim}, actions {pop.act_dim}), the task gives "
                              f"({env.num_obs}, {env.num_actions})")
@@ -324,7 +332,7 @@ def main(argv: list[str] | None = None) -> dict:
             rng = np.random.default_rng([args.seed, gen])
             eps = rng.standard_normal((pairs, n)).astype(np.float32) * mask
             starts_env = slung.VecEnv(task, num_envs=cfg.starts, seed=cfg.start_seed + gen, threads=1, mode="eval",
-                                      auto_reset=False)
+                                      auto_reset=False, overrides=args.overrides)
             starts = [starts_env.snapshot(j).with_training(cfg.openings == "train") for j in range(cfg.starts)]
             centre = pop.theta0 + pop.scale * z.astype(np.float32)
             step = cfg.sigma * pop.scale * eps

@@ -10,7 +10,8 @@ name), a start (`scratch`, an earlier stage to resume, or `init:STAGE` to warm-s
 the options of `python -m slung_train.train`; then a selection rule that evaluates candidate
 checkpoints with `slung eval` on validation seeds (1000-1999, the only eval seeds selection may
 fly) and picks one; optionally an ES stage (`[es]`, `python -m slung_train.es`) then searches the
-pick's weights, scored on validation starts only, and the same selection picks among the pick and
+weights of the pick (or of the candidate its `start` rule chooses from the same validation table),
+scored on validation starts only, and the same selection picks among the pick, that start and
 the ES exports; the pick is exported as the recipe's policy. The file format is
 `slung_train.recipe_file`.
 
@@ -53,6 +54,7 @@ from slung_train.recipe_file import (  # noqa: F401 - re-exported: the recipe AP
     RULES,
     VALIDATION_SEEDS,
     Es,
+    EsStart,
     Plan,
     Recipe,
     RecipeError,
@@ -61,6 +63,7 @@ from slung_train.recipe_file import (  # noqa: F401 - re-exported: the recipe AP
     _train_argv,
     candidates,
     es_candidates,
+    es_start,
     load,
     plan,
     segment_count,
@@ -259,7 +262,7 @@ class Runner:
         atomic_write_text(self.out / "recipe.log", format_log(self.log))
 
     def run_es(self, init: Path) -> None:
-        """Runs the ES stage from the PPO pick `init` into OUT/es (`python -m slung_train.es`'s
+        """Runs the ES stage from `init` (the PPO pick, or the start `[es] start` chose) into OUT/es (`python -m slung_train.es`'s
         `main` in this process, output appended to OUT/es/es.log); it resumes from its state
         (written every generation), so a kill loses at most one generation."""
         from slung_train import es as es_cli
@@ -310,8 +313,9 @@ class Runner:
             rec["wall_s"] = rec["generation_wall_s"]
         self.write_log()
 
-    def select_es(self, stage: str, it: int) -> Path:
-        """Picks among the PPO pick and the ES stage's exports by the recipe's `[select]`."""
+    def select_es(self, pick: tuple[str, int], start: tuple[str, int]) -> Path:
+        """Picks among the PPO pick, the ES stage's start (when another checkpoint) and the ES
+        stage's exports by the recipe's `[select]`."""
         sel = self.recipe.select
         es = self.recipe.es
         assert es is not None
@@ -319,7 +323,8 @@ class Runner:
         d = self.out / "es"
         episodes = es.episodes or sel.episodes
         pool = [(stage, it, self.out / "select" / f"{stage}_{it}.onnx",
-                 self.out / "select" / f"{stage}_{it}.e{episodes}.s{sel.seed}.json")]
+                 self.out / "select" / f"{stage}_{it}.e{episodes}.s{sel.seed}.json")
+                for stage, it in dict.fromkeys([pick, start])]
         for g in es_candidates(es):
             pool.append(("es", g, d / f"es_{g}.onnx", d / f"es_{g}.e{episodes}.s{sel.seed}.json"))
         rows = []
@@ -331,7 +336,7 @@ class Runner:
             r.pop("_key")
         rec = self.log.setdefault("es", {})
         prev = rec.get("select") or {}
-        rec["init"] = {"stage": stage, "iteration": it}
+        rec["init"] = {"stage": start[0], "iteration": start[1]}
         rec["select"] = {"episodes": episodes, "candidates": rows,
                          "chosen": {"stage": rows[best]["stage"], "iteration": rows[best]["iteration"]},
                          "wall_s": prev.get("wall_s", 0.0) + time.perf_counter() - t0}
@@ -344,8 +349,9 @@ class Runner:
         stage, it = self.select()
         chosen = self.out / "select" / f"{stage}_{it}.onnx"
         if self.recipe.es is not None:
-            self.run_es(chosen)
-            chosen = self.select_es(stage, it)
+            start = es_start(self.recipe.es.start, self.log["select"]["candidates"], (stage, it))
+            self.run_es(self.out / "select" / f"{start[0]}_{start[1]}.onnx")
+            chosen = self.select_es((stage, it), start)
         export.parent.mkdir(parents=True, exist_ok=True)
         if export.resolve() != chosen.resolve():
             tmp = export.parent / f".{export.name}.part"
@@ -422,7 +428,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{st.name}: {st.iterations} iterations from {st.start}, checkpoints {pl.ends[st.name]}")
         print("candidates:", ", ".join(f"{s} {i}" for s, i in candidates(recipe, pl)))
         if recipe.es is not None:
-            print(f"es: {recipe.es.generations} generations from the pick, python -m slung_train.es "
+            st = recipe.es.start
+            frm = "the pick" if st is None or st.rule == "pick" else \
+                f"the fastest candidate >= {st.min_clean:g} clean on validation (else the pick)"
+            print(f"es: {recipe.es.generations} generations from {frm}, python -m slung_train.es "
                   f"{shlex.join(recipe.es.argv())}; candidates: the pick and generations "
                   f"{', '.join(map(str, es_candidates(recipe.es)))}, "
                   f"{recipe.es.episodes or recipe.select.episodes} episodes each")

@@ -105,17 +105,56 @@ class Es:
     #: --threads`); the result is the same bits for any number (tested), only the wall time
     #: changes. 1: the stage uses one core, like the PPO stages.
     threads: int = 1
+    #: `"key.path=value"` overrides of the task the stage's flights fly (`python -m
+    #: slung_train.es --set`; e.g. `task.race.train_gate_margin_m=0.05` with `openings = "train"`:
+    #: a pass within 5 cm of a frame counts as a crash). The exports keep the start's own task.
+    overrides: list[str] = field(default_factory=list)
+    #: Which checkpoint the stage starts from (`EsStart`); None: the selection's pick.
+    start: EsStart | None = None
 
     def argv(self) -> list[str]:
         """The settings as `python -m slung_train.es` arguments."""
         out: list[str] = []
         for key, value in self.options.items():
             out += [f"--{key}", str(value)]
+        for o in self.overrides:
+            out += ["--set", o]
         return out
 
 
+@dataclass(frozen=True)
+class EsStart:
+    """The ES stage's start, chosen by a rule on the selection's validation table (`[select]`'s
+    candidates, evaluated on its seed): with rule "fastest", the candidate with the smallest
+    median first lap among those whose clean fraction is ≥ `min_clean` (ties: the earlier); if
+    none reaches it, the selection's pick. A search through shrunk openings can make a fast
+    checkpoint that grazes the frames clean, where the pick is clean on a slower line."""
+
+    #: "pick" (the selection's pick) or "fastest".
+    rule: str
+    #: The clean fraction [0, 1] a "fastest" start needs on validation.
+    min_clean: float = 0.0
+
+
+#: `EsStart` rules.
+ES_START_RULES = ("pick", "fastest")
+
 #: The `[es]` table's fields.
-ES_FIELDS = {"generations", "every", "seed", "options", "episodes", "threads"}
+ES_FIELDS = {"generations", "every", "seed", "options", "episodes", "threads", "set", "start"}
+
+
+def _load_es_start(raw: Any, where: str) -> EsStart | None:
+    if raw is None:
+        return None
+    _expect(isinstance(raw, dict), where, "`start` must be a table, e.g. { rule = \"fastest\", min-clean = 0.85 }")
+    _table(raw, {"rule", "min-clean"}, f"{where}: start")
+    rule = raw.get("rule")
+    _expect(rule in ES_START_RULES, where, f"`start.rule` must be one of {', '.join(ES_START_RULES)}, got {rule!r}")
+    min_clean = raw.get("min-clean", 0.0)
+    _expect(isinstance(min_clean, (int, float)) and not isinstance(min_clean, bool) and 0.0 <= min_clean <= 1.0,
+            where, f"`start.min-clean` must be a fraction in [0, 1], got {min_clean!r}")
+    _expect(rule == "fastest" or "min-clean" not in raw, where, "`start.min-clean` goes with rule \"fastest\"")
+    return EsStart(rule, float(min_clean))
 
 
 def _load_es(raw: Any, where: str) -> Es:
@@ -155,7 +194,11 @@ def _load_es(raw: Any, where: str) -> Es:
     _expect(cfg.start_seed in VALIDATION_SEEDS and last in VALIDATION_SEEDS, where,
             f"the flights' starts (eval seeds start-seed .. start-seed + generations - 1 = {cfg.start_seed}..{last}) "
             f"must be validation seeds ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1})")
-    return Es(generations, every, seed, options, episodes, threads)
+    overrides = raw.get("set", [])
+    _expect(isinstance(overrides, list) and all(isinstance(o, str) and "=" in o for o in overrides), where,
+            "`set` must be a list of \"key.path=value\" strings")
+    start = _load_es_start(raw.get("start"), where)
+    return Es(generations, every, seed, options, episodes, threads, list(overrides), start)
 
 
 @dataclass(frozen=True)
@@ -418,6 +461,22 @@ def es_candidates(es: Es) -> list[int]:
     the last)."""
     gens = list(range(es.every, es.generations + 1, es.every))
     return gens if gens[-1] == es.generations else [*gens, es.generations]
+
+
+def es_start(start: EsStart | None, table: list[dict[str, Any]], pick: tuple[str, int]) -> tuple[str, int]:
+    """The ES stage's start (stage, iteration) by `start`'s rule, from the selection's table
+    (rows with `stage`, `iteration`, `clean_fraction` and `first_lap_s.median`, as in the
+    recipe log) and its `pick`."""
+    if start is None or start.rule == "pick":
+        return pick
+    best: tuple[float, str, int] | None = None
+    for r in table:
+        first = (r.get("first_lap_s") or {}).get("median")
+        if first is None or r.get("clean_fraction", 0.0) < start.min_clean:
+            continue
+        if best is None or first < best[0]:
+            best = (first, r["stage"], r["iteration"])
+    return pick if best is None else (best[1], best[2])
 
 
 def candidates(recipe: Recipe, p: Plan) -> list[tuple[str, int]]:
