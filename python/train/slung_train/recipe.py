@@ -262,9 +262,10 @@ class Runner:
         atomic_write_text(self.out / "recipe.log", format_log(self.log))
 
     def run_es(self, init: Path) -> None:
-        """Runs the ES stage from `init` (the PPO pick, or the start `[es] start` chose) into OUT/es (`python -m slung_train.es`'s
-        `main` in this process, output appended to OUT/es/es.log); it resumes from its state
-        (written every generation), so a kill loses at most one generation."""
+        """Runs the ES stage from `init` (the PPO pick, or the start `[es] start` chose) into
+        OUT/es (`python -m slung_train.es`'s `main` in this process, output appended to
+        OUT/es/es.log); it resumes from its state (written every generation), so a kill loses
+        at most one generation."""
         from slung_train import es as es_cli
 
         es = self.recipe.es
@@ -432,7 +433,7 @@ def main(argv: list[str] | None = None) -> int:
             frm = "the pick" if st is None or st.rule == "pick" else \
                 f"the fastest candidate >= {st.min_clean:g} clean on validation (else the pick)"
             print(f"es: {recipe.es.generations} generations from {frm}, python -m slung_train.es "
-                  f"{shlex.join(recipe.es.argv())}; candidates: the pick and generations "
+                  f"{shlex.join(recipe.es.argv())}; candidates: the pick, the start and generations "
                   f"{', '.join(map(str, es_candidates(recipe.es)))}, "
                   f"{recipe.es.episodes or recipe.select.episodes} episodes each")
         return 0
