@@ -81,13 +81,39 @@ def test_scores_and_ranks():
     # A lap slower than the target (or none) costs the lap weight per second over it.
     hinge = es.EsConfig(seconds=7.0, crash_cost=50.0, lap_target=6.0, lap_weight=100.0)
     np.testing.assert_allclose(es.scores(hinge, flights), [85.0 - 10.0, 75.0 - 50.0, 70.0])
+    # Likewise a flying lap slower than its target (or none), with its own weight.
+    flights["flying_lap"] = np.array([[6.5, np.nan], [6.0, 6.0], [6.1, 6.3]])
+    flying = es.EsConfig(seconds=7.0, crash_cost=50.0, flying_target=6.2, flying_weight=10.0)
+    np.testing.assert_allclose(es.scores(flying, flights), [85.0 - (3.0 + 8.0) / 2, 75.0, 70.0 - 0.5])
+    both = es.EsConfig(seconds=7.0, crash_cost=50.0, lap_target=6.0, lap_weight=100.0, flying_target=6.2,
+                       flying_weight=10.0)
+    np.testing.assert_allclose(es.scores(both, flights), [85.0 - 10.0 - 5.5, 75.0 - 50.0, 70.0 - 0.5])
     r = es.centred_ranks(np.array([3.0, -1.0, 7.0, 0.0]))
     np.testing.assert_allclose(r, [1 / 6, -0.5, 0.5, -1 / 6])
 
 
+def test_a_flight_past_the_first_gate_twice_reports_its_flying_lap(tmp_path):
+    """The flights report each one's latest flying lap (first gate to first gate): NaN in a
+    flight too short for one, and in a longer one the time between the two passages, which
+    the snapshot's own clock brackets."""
+    pop = es.Population(RACE3)
+    task = _task_file(tmp_path, pop.task_spec)
+    starts = [slung.VecEnv(task, num_envs=1, seed=5, threads=1, mode="eval", auto_reset=False).snapshot(0)]
+    env = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
+    short = es.fly(pop, pop.theta0[None], env, starts, 3.0)
+    assert np.isnan(short["flying_lap"][0, 0])
+    long = es.fly(pop, pop.theta0[None], env, starts, 10.0)
+    snap = env.snapshot(0)
+    assert snap.flying_laps == 1 and not long["crashed"][0, 0]
+    assert long["flying_lap"][0, 0] == snap.last_flying_lap
+    # race3's flying lap is about 6.5 s; it ended before the flight did.
+    assert 5.5 < snap.last_flying_lap < min(7.5, snap.time)
+
+
 def test_settings_are_checked():
     for bad in (dict(population=3), dict(population=0), dict(starts=0), dict(sigma=0.0), dict(lr=float("nan")),
-                dict(crash_cost=-1.0), dict(lap_weight=-1.0), dict(lap_target=float("inf")), dict(objective="lap"), dict(openings="none"), dict(layers="first")):
+                dict(crash_cost=-1.0), dict(lap_weight=-1.0), dict(lap_target=float("inf")),
+                dict(flying_weight=-1.0), dict(flying_target=float("nan")), dict(objective="lap"), dict(openings="none"), dict(layers="first")):
         with pytest.raises(ValueError, match=next(iter(bad))):
             es.EsConfig(**bad).validate()
 

@@ -55,6 +55,17 @@ impl PySnapshot {
     fn first_lap_time(&self) -> f64 {
         self.0.episode.race.first_lap_time
     }
+    /// Race: the latest flying lap, first gate to first gate [s]; NaN before the first gate
+    /// has been passed twice.
+    #[getter]
+    fn last_flying_lap(&self) -> f64 {
+        self.0.episode.race.last_flying_lap
+    }
+    /// Race: flying laps completed (passages of the first gate after its first).
+    #[getter]
+    fn flying_laps(&self) -> u32 {
+        self.0.episode.race.flying_laps
+    }
     /// Sum of rewards in the episode so far.
     #[getter]
     fn episode_return(&self) -> f64 {

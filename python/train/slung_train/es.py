@@ -21,7 +21,9 @@ One generation:
   minus the first lap time (`seconds` when no lap, plus `crash_cost` for a crash);
 - optionally (`--lap-weight W --lap-target T`) charges W per second that a first lap takes
   over T (a flight without a lap counts `seconds`), so that the search cannot buy safety with
-  speed beyond that;
+  speed beyond that, and likewise (`--flying-weight W --flying-target T`) for the flight's latest
+  flying lap, first gate to first gate, so that the laps after the first are aimed at a time
+  as the first is;
 - turns the scores into centred ranks and takes one Adam step on the normalized weights.
 
 The normalizer is kept fixed. Every generation appends a JSON line to `OUT/log.jsonl`; the state
@@ -68,6 +70,10 @@ class EsConfig:
     #: with `lap_weight` > 0: a first lap slower than this [s] (or none) costs `lap_weight` per second over
     lap_target: float = 0.0
     lap_weight: float = 0.0  #: cost per second of first lap over `lap_target`, in score units
+    #: with `flying_weight` > 0: a flight's latest flying lap (first gate to first gate) slower
+    #: than this [s] (or none) costs `flying_weight` per second over
+    flying_target: float = 0.0
+    flying_weight: float = 0.0  #: cost per second of flying lap over `flying_target`, in score units
     #: "eval": the flights see the real openings; "train": they fly as training episodes, so the
     #: task's `train_gate_margin_m` shrinks the openings (a near miss counts as a crash)
     openings: str = "eval"
@@ -83,7 +89,7 @@ class EsConfig:
                 raise ValueError(f"es {name} must be finite and > 0, got {v}")
         if not (math.isfinite(self.crash_cost) and self.crash_cost >= 0):
             raise ValueError(f"es crash_cost must be finite and >= 0, got {self.crash_cost}")
-        for name in ("lap_target", "lap_weight"):
+        for name in ("lap_target", "lap_weight", "flying_target", "flying_weight"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"es {name} must be finite and >= 0, got {v}")
@@ -171,7 +177,8 @@ class Members:
 def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float, threads: int = 1) -> dict[str, np.ndarray]:
     """Flies every member (rows of `theta`) from every start snapshot in `env` (P·K envs, no
     auto reset), the members' actions computed on `threads` threads; returns per member and
-    start: summed reward, crashed, first lap [s, NaN if none], laps and gates passed."""
+    start: summed reward, crashed, first lap [s, NaN if none], latest flying lap [s, NaN if
+    none], laps and gates passed."""
     n_members, k = theta.shape[0], len(starts)
     for j, snap in enumerate(starts):
         env.restore(list(range(j, n_members * k, k)), snap)
@@ -201,6 +208,7 @@ def fly(pop: Population, theta: np.ndarray, env, starts, seconds: float, threads
         "return": ret.reshape(shape),
         "crashed": crashed.reshape(shape),
         "first_lap": np.array([s.first_lap_time for s in snaps]).reshape(shape),
+        "flying_lap": np.array([s.last_flying_lap for s in snaps]).reshape(shape),
         "laps": np.array([s.laps for s in snaps]).reshape(shape),
         "gates": np.array([s.gates_passed for s in snaps]).reshape(shape),
     }
@@ -215,6 +223,9 @@ def scores(cfg: EsConfig, flights: dict[str, np.ndarray]) -> np.ndarray:
         per = -(lap + cfg.crash_cost * flights["crashed"])
     if cfg.lap_weight > 0:
         per = per - cfg.lap_weight * np.maximum(0.0, lap - cfg.lap_target)
+    if cfg.flying_weight > 0:
+        flying = np.where(np.isnan(flights["flying_lap"]), cfg.seconds, flights["flying_lap"])
+        per = per - cfg.flying_weight * np.maximum(0.0, flying - cfg.flying_target)
     return per.mean(axis=1)
 
 
@@ -347,7 +358,7 @@ def main(argv: list[str] | None = None) -> dict:
             m1 = 0.9 * m1 + 0.1 * grad
             m2 = 0.999 * m2 + 0.001 * grad**2
             z = z + cfg.lr * (m1 / (1 - _power(0.9, gen))) / (np.sqrt(m2 / (1 - _power(0.999, gen))) + 1e-8)
-            fl = flights["first_lap"][0]
+            fl, fy = flights["first_lap"][0], flights["flying_lap"][0]
             summary = {
                 "generation": gen,
                 "score_centre": float(sc[0]),
@@ -356,6 +367,7 @@ def main(argv: list[str] | None = None) -> dict:
                 "centre_crashes": int(flights["crashed"][0].sum()),
                 "centre_first_lap_best": None if np.isnan(fl).all() else float(np.nanmin(fl)),
                 "centre_first_lap_mean": None if np.isnan(fl).all() else float(np.nanmean(fl)),
+                "centre_flying_lap_mean": None if np.isnan(fy).all() else float(np.nanmean(fy)),
                 "centre_gates_mean": float(flights["gates"][0].mean()),
                 "members_crashed": float(flights["crashed"][1:].mean()),
                 "step_rms": float(np.sqrt(np.mean((z - z_before) ** 2))),
