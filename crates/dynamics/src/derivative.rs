@@ -222,29 +222,53 @@ pub fn derivative(
 
 /// Link tensions T_i [N] (positive = taut) at `state` under `input`:
 /// `T_i = m_i q_iᵀ(y − R0 (rho_i × Omega0dot) + c_i) + m_i l_i |omega_i|² − q_iᵀ u_i`.
+/// Allocates its result; [`link_tensions_into`] is the same without allocating.
 pub fn link_tensions(
     model: &Model,
     state: &[f64],
     input: &Input<'_>,
     scratch: &mut Scratch,
 ) -> Vec<f64> {
-    let mut out = vec![0.0; state.len()];
-    let d = derivative(model, state, input, &mut out, scratch);
+    let mut out = vec![0.0; model.n()];
+    link_tensions_into(model, state, input, scratch, &mut out);
+    out
+}
+
+/// [`link_tensions`] written into `out` (length n) without allocating: one derivative
+/// evaluation, into the last integrator stage of `scratch` (free between steps).
+///
+/// ```
+/// use slung_dynamics::{link_tensions_into, presets, Input, Model, Scratch, State};
+/// let model = Model::new(&presets::hover1()).unwrap();
+/// let state = State::hover(&model, [0.0, 0.0, 5.0]);
+/// let values = Input::pack(&model.static_hover_thrusts(), &[[0.0; 3]]);
+/// let mut out = [0.0];
+/// link_tensions_into(&model, state.as_slice(), &Input::wrench(&values), &mut Scratch::new(&model), &mut out);
+/// // At hover the link holds the payload's weight.
+/// assert!((out[0] - model.payload_mass * model.gravity).abs() < 1e-9);
+/// ```
+pub fn link_tensions_into(
+    model: &Model,
+    state: &[f64],
+    input: &Input<'_>,
+    scratch: &mut Scratch,
+    out: &mut [f64],
+) {
+    debug_assert_eq!(out.len(), model.n());
+    let mut deriv = std::mem::take(&mut scratch.stages[4]);
+    deriv.resize(state.len(), 0.0);
+    let d = derivative(model, state, input, &mut deriv, scratch);
+    scratch.stages[4] = deriv;
     let y = d.payload_acceleration + model.gravity * DVec3::Z;
     let layout = model.layout();
     let r0 = DMat3::from_quat(quat(state, 6));
     let w0 = v3(state, 10);
-    model
-        .quads
-        .iter()
-        .enumerate()
-        .map(|(i, qp)| {
-            let q = v3(state, layout.link(i));
-            let w = v3(state, layout.link(i) + 3);
-            let c = r0 * w0.cross(w0.cross(qp.attachment));
-            let acc = y - r0 * qp.attachment.cross(d.payload_angular_acceleration) + c;
-            qp.mass * q.dot(acc) + qp.mass * qp.link_length * w.length_squared()
-                - q.dot(scratch.u[i])
-        })
-        .collect()
+    for (i, qp) in model.quads.iter().enumerate() {
+        let q = v3(state, layout.link(i));
+        let w = v3(state, layout.link(i) + 3);
+        let c = r0 * w0.cross(w0.cross(qp.attachment));
+        let acc = y - r0 * qp.attachment.cross(d.payload_angular_acceleration) + c;
+        out[i] = qp.mass * q.dot(acc) + qp.mass * qp.link_length * w.length_squared()
+            - q.dot(scratch.u[i]);
+    }
 }

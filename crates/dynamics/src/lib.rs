@@ -51,7 +51,7 @@ mod state_spec;
 pub use glam;
 
 pub use control::{ActuatorModel, MotorMixer};
-pub use derivative::{derivative, link_tensions, Derived, Scratch};
+pub use derivative::{derivative, link_tensions, link_tensions_into, Derived, Scratch};
 pub use error::DynamicsError;
 pub use input::{Input, InputMode};
 pub use integrate::{project, Integrator};

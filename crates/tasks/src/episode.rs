@@ -58,7 +58,7 @@ pub struct TermSums {
 
 impl TermSums {
     /// Most terms a task may log.
-    pub const MAX: usize = 8;
+    pub const MAX: usize = 12;
 
     /// Adds `value` to term `k` (`k <` [`TermSums::MAX`]).
     #[inline]

@@ -5,9 +5,9 @@
 use std::path::Path;
 
 use glam::DVec3;
-use slung_dynamics::{Input, Model, Scratch, StateRef};
+use slung_dynamics::{link_tensions_into, Input, Model, Scratch, StateRef};
 
-use crate::config::{TaskConfig, TaskKindConfig, TrackChoice};
+use crate::config::{PhysicalMeasure, TaskConfig, TaskKindConfig, TrackChoice};
 use crate::episode::{
     EpisodeState, ResetContext, ResetMode, StepOutcome, Termination, PREVIOUS_ACTION_MAX,
 };
@@ -25,6 +25,7 @@ pub struct TaskScratch {
     input: Vec<f64>,
     quads_before: Vec<DVec3>,
     quads_after: Vec<DVec3>,
+    tensions: Vec<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -42,6 +43,8 @@ pub struct Task {
     toml: String,
     max_steps: u32,
     eval_max_steps: u32,
+    term_names: Vec<&'static str>,
+    physical_first: usize,
 }
 
 impl Task {
@@ -63,9 +66,15 @@ impl Task {
         config.validate()?;
         let model = Model::new(&config.system.spec()?)?;
         let action_rate = matches!(&kind, Kind::Hover(h) if h.reward.action_rate > 0.0);
-        if action_rate && 4 * model.n() > PREVIOUS_ACTION_MAX {
+        let action_rate_penalty = config.physical.action_rate_penalty > 0.0;
+        if (action_rate || action_rate_penalty) && 4 * model.n() > PREVIOUS_ACTION_MAX {
+            let field = if action_rate {
+                "reward.action_rate"
+            } else {
+                "reward.action_rate_penalty"
+            };
             return Err(TaskError::invalid(
-                "reward.action_rate",
+                field,
                 format!(
                     "supports at most {} quads, the system has {}",
                     PREVIOUS_ACTION_MAX / 4,
@@ -93,6 +102,13 @@ impl Task {
                 .eval_episode_seconds
                 .unwrap_or(config.sim.episode_seconds),
         );
+        let mut term_names: Vec<&'static str> = match &kind {
+            Kind::Hover(_) => hover::TERM_NAMES.to_vec(),
+            Kind::Race(r) => r.term_names().to_vec(),
+        };
+        let physical_first = term_names.len();
+        term_names.extend(config.physical.term_names());
+        debug_assert!(term_names.len() <= crate::TermSums::MAX);
         Ok(Self {
             config,
             model,
@@ -100,6 +116,8 @@ impl Task {
             toml,
             max_steps,
             eval_max_steps,
+            term_names,
+            physical_first,
         })
     }
 
@@ -217,12 +235,10 @@ impl Task {
         self.model.layout().len()
     }
     /// Names of the shaped reward terms logged per episode (the order of
-    /// [`EpisodeState::terms`]).
-    pub fn term_names(&self) -> &'static [&'static str] {
-        match &self.kind {
-            Kind::Hover(_) => &hover::TERM_NAMES,
-            Kind::Race(r) => r.term_names(),
-        }
+    /// [`EpisodeState::terms`]): the kind's terms, then the physical-flight terms that are on
+    /// ([`crate::config::PhysicalReward::term_names`]).
+    pub fn term_names(&self) -> &[&'static str] {
+        &self.term_names
     }
     /// Fresh per-thread work space.
     pub fn scratch(&self) -> TaskScratch {
@@ -232,6 +248,7 @@ impl Task {
             input: vec![0.0; 4 * n],
             quads_before: vec![DVec3::ZERO; n],
             quads_after: vec![DVec3::ZERO; n],
+            tensions: vec![0.0; n],
         }
     }
 
@@ -316,7 +333,8 @@ impl Task {
     /// `substeps` dynamics steps (stopping at a crash or divergence), lets the kind score each
     /// substep's payload path (race: gate passages, progress, gate-frame crashes), checks the
     /// arena, and scores the result (a crash: the kind's bonuses so far minus the crash
-    /// penalty; otherwise the kind's reward).
+    /// penalty; otherwise the kind's reward), minus the physical-flight penalties when they are
+    /// on (link tensions measured after each substep: [`crate::config::PhysicalReward`]).
     pub fn step(
         &self,
         state: &mut [f64],
@@ -341,6 +359,11 @@ impl Task {
             Kind::Hover(_) => terms::action_change_reward(&ep.previous_action[..m], &action[..m]),
             Kind::Race(_) => 0.0,
         };
+        let physical = &self.config.physical;
+        let mut measure = PhysicalMeasure::default();
+        if physical.action_rate_penalty > 0.0 && ep.steps > 1 {
+            measure.action_change = terms::action_change_sq(&ep.previous_action[..m], &action[..m]);
+        }
         for (p, a) in ep.previous_action[..m].iter_mut().zip(action) {
             *p = a.clamp(-1.0, 1.0);
         }
@@ -370,6 +393,18 @@ impl Task {
                 termination = Some(Termination::Diverged);
                 break;
             }
+            if physical.needs_tensions() {
+                let input = Input::rates(&scratch.input);
+                link_tensions_into(
+                    &self.model,
+                    state,
+                    &input,
+                    &mut scratch.dynamics,
+                    &mut scratch.tensions,
+                );
+                measure.add_tensions(&scratch.tensions, physical.link_tension_bound_n);
+            }
+            let s = StateRef::new(state, layout);
             if let Some(r) = self.race() {
                 let b = s.payload_position();
                 let time = SubstepTime { t0, index: sub, h };
@@ -409,6 +444,13 @@ impl Task {
                     &mut scratch.quads_after,
                 ),
             },
+        };
+        let reward = if physical.is_off() || termination == Some(Termination::Diverged) {
+            reward
+        } else {
+            let first = self.physical_first;
+            let terms = &mut ep.terms;
+            reward - physical.penalty(&measure, |k, v| terms.add(first + k, v))
         };
         ep.ret += reward;
         StepOutcome {

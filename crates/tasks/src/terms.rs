@@ -91,19 +91,41 @@ pub fn quad_rate_reward(model: &Model, s: &StateRef<'_>) -> f64 {
 /// assert!((swing - 0.5 * (1.0 + (-1.0f64).exp())).abs() < 1e-12);
 /// ```
 pub fn action_change_reward(previous: &[f32], action: &[f32]) -> f64 {
-    let n = action.len() / 4;
-    (0..n)
-        .map(|i| {
-            let d2: f64 = (0..4)
-                .map(|k| {
-                    let a = f64::from(action[4 * i + k].clamp(-1.0, 1.0));
-                    (a - f64::from(previous[4 * i + k])).powi(2)
-                })
-                .sum();
-            (-d2.sqrt()).exp()
+    mean_over_quads(action.len() / 4, |i| {
+        (-quad_action_change_sq(previous, action, i).sqrt()).exp()
+    })
+}
+
+/// Mean over quads of `‖a_i − a_i⁻‖²`: the squared change of each quad's command
+/// `[Ωx, Ωy, Ωz, f]` (policy units, each clipped to [−1, 1]) from `previous`, the smoothness
+/// measure of [`crate::config::PhysicalReward::action_rate_penalty`]; 0 when nothing changed.
+///
+/// ```
+/// let d = slung_tasks::terms::action_change_sq(&[0.0; 8], &[0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0]);
+/// // Quad 0 changed by 0.5 (0.25 squared), quad 1 by 1 (3 clipped to 1).
+/// assert!((d - 0.5 * (0.25 + 1.0)).abs() < 1e-12);
+/// ```
+pub fn action_change_sq(previous: &[f32], action: &[f32]) -> f64 {
+    mean_over_quads(action.len() / 4, |i| {
+        quad_action_change_sq(previous, action, i)
+    })
+}
+
+/// `‖a_i − a_i⁻‖²` of quad `i`, the action clipped to [−1, 1].
+#[inline]
+fn quad_action_change_sq(previous: &[f32], action: &[f32], i: usize) -> f64 {
+    (0..4)
+        .map(|k| {
+            let a = f64::from(action[4 * i + k].clamp(-1.0, 1.0));
+            (a - f64::from(previous[4 * i + k])).powi(2)
         })
-        .sum::<f64>()
-        / n.max(1) as f64
+        .sum()
+}
+
+/// Mean of `f(i)` over `n` quads (0 for none).
+#[inline]
+fn mean_over_quads(n: usize, f: impl Fn(usize) -> f64) -> f64 {
+    (0..n).map(f).sum::<f64>() / n.max(1) as f64
 }
 
 /// Mean over quads of `exp(−‖v_i‖)`.

@@ -2,7 +2,7 @@
 //!
 //! In the TOML the tables are `name`, `system`, `[sim]`, `[arena]`, `[task.hover]` or
 //! `[task.race]`, `[reward]`, `[reset]` (hover only) and `[observation]`. `[reward]` holds the
-//! shared crash terms and the kind's own weights; a key that exists only for the other kind
+//! shared crash and physical-flight terms and the kind's own weights; a key that exists only for the other kind
 //! (e.g. `lap_bonus` in a hover task, `position` or `[reset.train]` in a race task) is refused
 //! by name, as unknown keys are. The serialized form ([`crate::Task::to_toml`]) holds exactly
 //! the fields meaningful for the kind, with every default filled in.
@@ -10,7 +10,7 @@
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::arena::ArenaConfig;
-use crate::config::{CrashReward, ObservationConfig, SimConfig, SystemChoice};
+use crate::config::{CrashReward, ObservationConfig, PhysicalReward, SimConfig, SystemChoice};
 use crate::hover::{HoverConfig, HoverReward, HoverTaskConfig, ResetConfig};
 use crate::race::{RaceConfig, RaceReward, RaceTaskConfig};
 use crate::TaskError;
@@ -46,6 +46,9 @@ pub struct TaskConfig {
     pub task: TaskKindConfig,
     /// The crash terms of `[reward]`.
     pub crash: CrashReward,
+    /// The physical-flight penalties of `[reward]` (link compression and excess tension,
+    /// command changes), shared by every kind; off by default.
+    pub physical: PhysicalReward,
     /// `[observation]`: extra observation terms appended after the task's own layout.
     pub observation: ObservationConfig,
 }
@@ -78,6 +81,7 @@ impl TaskConfig {
         self.sim.validate("sim")?;
         self.arena.validate("arena")?;
         self.crash.validate("reward")?;
+        self.physical.validate("reward")?;
         match &self.task {
             TaskKindConfig::Hover(h) => h.validate(&self.arena),
             TaskKindConfig::Race(r) => r.validate(),
@@ -177,15 +181,19 @@ fn sub_table<T: serde::de::DeserializeOwned>(
 
 impl TaskFile {
     fn into_config(self) -> Result<TaskConfig, FileError> {
-        let (mut crash, mut own) = (toml::Table::new(), toml::Table::new());
+        let (mut crash, mut physical, mut own) =
+            (toml::Table::new(), toml::Table::new(), toml::Table::new());
         for (k, v) in self.reward {
             if CrashReward::KEYS.contains(&k.as_str()) {
                 crash.insert(k, v);
+            } else if PhysicalReward::KEYS.contains(&k.as_str()) {
+                physical.insert(k, v);
             } else {
                 own.insert(k, v);
             }
         }
         let crash: CrashReward = sub_table(crash, "reward")?;
+        let physical: PhysicalReward = sub_table(physical, "reward")?;
         let not_for = |field: String, kind| FileError::NotForKind { field, kind };
         let task = match self.task {
             KindTable::Hover(hover) => {
@@ -225,6 +233,7 @@ impl TaskFile {
             arena: self.arena,
             task,
             crash,
+            physical,
             observation: self.observation,
         })
     }
@@ -274,12 +283,16 @@ enum RewardOut<'a> {
         own: &'a HoverReward,
         #[serde(flatten)]
         crash: &'a CrashReward,
+        #[serde(flatten)]
+        physical: &'a PhysicalReward,
     },
     Race {
         #[serde(flatten)]
         crash: &'a CrashReward,
         #[serde(flatten)]
         own: &'a RaceReward,
+        #[serde(flatten)]
+        physical: &'a PhysicalReward,
     },
 }
 
@@ -291,6 +304,7 @@ impl Serialize for TaskConfig {
                 RewardOut::Hover {
                     own: &h.reward,
                     crash: &self.crash,
+                    physical: &self.physical,
                 },
                 Some(&h.reset),
             ),
@@ -299,6 +313,7 @@ impl Serialize for TaskConfig {
                 RewardOut::Race {
                     crash: &self.crash,
                     own: &r.reward,
+                    physical: &self.physical,
                 },
                 None,
             ),

@@ -281,7 +281,9 @@ impl RaceConfig {
 
 /// The race terms of `[reward]`: `progress` per metre of gate progress, `gate_bonus` per gate
 /// passed, `lap_bonus` per lap, `body_rate_penalty` per (rad/s) of mean quad body rate per
-/// step. (The crash terms are shared: [`crate::config::CrashReward`].)
+/// step, `gate_safety` per unit of gate-safety violation per step ([`crate::race::safety`]).
+/// (The crash and physical-flight terms are shared: [`crate::config::CrashReward`],
+/// [`crate::config::PhysicalReward`].)
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RaceReward {
@@ -294,6 +296,30 @@ pub struct RaceReward {
     pub lap_bonus: f64,
     /// Penalty per (rad/s) of quad body rate, mean over quads, per step. Default 0.
     pub body_rate_penalty: f64,
+    /// Penalty per unit of gate-safety violation (of the gate ahead and the gate passed last)
+    /// per step: the payload nearer than `gate_safety_margin_m` to a frame within
+    /// `gate_safety_distance_m` of its plane ([`crate::race::safety`]). Default 0 (off).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub gate_safety: f64,
+    /// The margin to the frame the gate-safety term asks for [m]. Default 0.2.
+    #[serde(skip_serializing_if = "is_default_safety_margin")]
+    pub gate_safety_margin_m: f64,
+    /// How far from a gate's plane the gate-safety term reaches [m]. Default 1.
+    #[serde(skip_serializing_if = "is_default_safety_distance")]
+    pub gate_safety_distance_m: f64,
+}
+
+const SAFETY_MARGIN_M: f64 = 0.2;
+const SAFETY_DISTANCE_M: f64 = 1.0;
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+fn is_default_safety_margin(v: &f64) -> bool {
+    *v == SAFETY_MARGIN_M
+}
+fn is_default_safety_distance(v: &f64) -> bool {
+    *v == SAFETY_DISTANCE_M
 }
 
 impl Default for RaceReward {
@@ -303,24 +329,47 @@ impl Default for RaceReward {
             gate_bonus: 0.0,
             lap_bonus: 10.0,
             body_rate_penalty: 0.0,
+            gate_safety: 0.0,
+            gate_safety_margin_m: SAFETY_MARGIN_M,
+            gate_safety_distance_m: SAFETY_DISTANCE_M,
         }
     }
 }
 
 impl RaceReward {
     /// Names of the keys of `[reward]` this struct reads (refused in other kinds of task).
-    pub const KEYS: [&'static str; 4] =
-        ["progress", "gate_bonus", "lap_bonus", "body_rate_penalty"];
+    pub const KEYS: [&'static str; 7] = [
+        "progress",
+        "gate_bonus",
+        "lap_bonus",
+        "body_rate_penalty",
+        "gate_safety",
+        "gate_safety_margin_m",
+        "gate_safety_distance_m",
+    ];
 
-    /// Checks every weight finite and ≥ 0; errors name `{prefix}.field`.
+    /// Checks every weight finite and ≥ 0 and the gate-safety margin and distance finite and
+    /// > 0; errors name `{prefix}.field`.
     pub fn validate(&self, prefix: &str) -> Result<(), TaskError> {
         for (n, v) in [
             ("progress", self.progress),
             ("gate_bonus", self.gate_bonus),
             ("lap_bonus", self.lap_bonus),
             ("body_rate_penalty", self.body_rate_penalty),
+            ("gate_safety", self.gate_safety),
         ] {
             finite_nonneg(&format!("{prefix}.{n}"), v)?;
+        }
+        for (n, v) in [
+            ("gate_safety_margin_m", self.gate_safety_margin_m),
+            ("gate_safety_distance_m", self.gate_safety_distance_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(TaskError::invalid(
+                    format!("{prefix}.{n}"),
+                    format!("must be finite and > 0, got {v}"),
+                ));
+            }
         }
         Ok(())
     }

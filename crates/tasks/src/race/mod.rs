@@ -7,6 +7,7 @@
 //! - [`progress`]: gate passage, lap timing and the progress measure, per substep;
 //! - [`reference`]: an optional reference line and its distance index;
 //! - [`contacts`]: quad–gate and quad–quad contacts counted for reports;
+//! - [`safety`]: the gate-safety term (a margin to the frames near a gate's plane);
 //! - [`task`]: the validated race task that [`crate::Task`] dispatches to.
 //!
 //! Reward per control step: `progress · (d_prev − d_now)` (distance of the payload to the next
@@ -14,8 +15,10 @@
 //! gate passage the two halves are measured to the old and the new gate, and with
 //! `progress_at_passage = "continuous"` the change of target is credited too, so that every lap
 //! is worth the same progress whatever the line: see [`ProgressAtPassage`]),
-//! `+ gate_bonus` per gate, `+ lap_bonus` per lap, `− body_rate_penalty · mean ‖Ω_i‖`, with a
-//! `[task.race.reference]` line `− weight · max(0, distance to the line − tube_m)`, and on a
+//! `+ gate_bonus` per gate, `+ lap_bonus` per lap, `− body_rate_penalty · mean ‖Ω_i‖`,
+//! `− gate_safety ·` the gate-safety violation ([`safety`]), with a
+//! `[task.race.reference]` line `− weight · max(0, distance to the line − tube_m)`, the shared
+//! physical-flight penalties ([`crate::config::PhysicalReward`]), and on a
 //! crash (ground, walls, gate frame) `−(crash_per_mps · impact speed + crash_base)`. Only the
 //! payload's contacts are penalized; quad–quad proximity and quad–gate-frame crossings are
 //! counted in [`RaceEpisode`] for reports.
@@ -25,6 +28,7 @@ pub mod contacts;
 pub mod observe;
 pub mod progress;
 pub mod reference;
+pub mod safety;
 pub mod start;
 pub mod task;
 pub mod track;

@@ -72,6 +72,10 @@ pub struct RaceEpisode {
     pub proximity_events: u32,
     /// Quad crossings of a gate frame border.
     pub quad_gate_contacts: u32,
+    /// The payload's margin to the frame at its latest gate passage [m]: its distance to the
+    /// nearest edge of the real opening at the crossing point ([`crate::race::Gate::edge_margin`];
+    /// the training margin does not count). NaN before the first passage.
+    pub last_passage_margin_m: f64,
 }
 
 impl Default for RaceEpisode {
@@ -87,6 +91,7 @@ impl Default for RaceEpisode {
             from_start: true,
             proximity_events: 0,
             quad_gate_contacts: 0,
+            last_passage_margin_m: f64::NAN,
         }
     }
 }
@@ -144,6 +149,8 @@ pub fn substep(
             let cross = a + frac * (b - a);
             acc.progress += dist(target, a) - dist(target, cross);
             let t = time.at(frac);
+            let gate = &track.gates[target];
+            ep.last_passage_margin_m = gate.edge_margin(gate.local(cross));
             ep.gates_passed += 1;
             acc.bonus += reward.gate_bonus;
             if target == 0 {

@@ -6,8 +6,8 @@ use slung_dynamics::{Model, StateRef};
 
 use crate::episode::{EpisodeState, ResetContext, ResetMode};
 use crate::race::{
-    contacts, observe, start, Disturbance, RaceConfig, RaceReward, RaceTaskConfig, ReferenceIndex,
-    StepProgress, Track,
+    contacts, observe, safety, start, Disturbance, RaceConfig, RaceReward, RaceTaskConfig,
+    ReferenceIndex, StepProgress, Track,
 };
 use crate::Rng;
 
@@ -22,26 +22,52 @@ pub struct RaceTask {
     pub track: Track,
     /// The reference line prepared for queries, when `[task.race.reference]` is given.
     pub reference: Option<ReferenceIndex>,
+    term_names: Vec<&'static str>,
 }
 
 impl RaceTask {
     /// Builds the task from a validated config and its resolved track.
     pub fn new(cfg: &RaceTaskConfig, track: Track) -> Self {
+        let mut term_names = vec!["progress"];
+        if cfg.race.reference.is_some() {
+            term_names.push("reference_excess");
+        }
+        if cfg.reward.gate_safety > 0.0 {
+            term_names.push("gate_safety");
+        }
         Self {
             config: cfg.race.clone(),
             reward: cfg.reward,
             reference: cfg.race.reference.as_ref().map(ReferenceIndex::new),
             track,
+            term_names,
         }
     }
 
-    /// Names of the shaped reward terms logged per episode.
-    pub fn term_names(&self) -> &'static [&'static str] {
-        if self.config.reference.is_some() {
-            &["progress", "reference_excess"]
-        } else {
-            &["progress"]
+    /// Names of the shaped reward terms logged per episode: `progress` [m], then
+    /// `reference_excess` [m] with a reference line and `gate_safety` [1] when its weight is on.
+    pub fn term_names(&self) -> &[&'static str] {
+        &self.term_names
+    }
+
+    /// The gate-safety violation at payload position `p` [m, world]: of the gate ahead, plus
+    /// of the gate passed last once one was ([`safety::violation`]).
+    pub fn gate_safety_violation(&self, ep: &EpisodeState, p: DVec3) -> f64 {
+        let (r, gates) = (&self.reward, &self.track.gates);
+        let next = ep.race.next_gate as usize;
+        let at = |k: usize| {
+            safety::violation(
+                &gates[k],
+                p,
+                r.gate_safety_margin_m,
+                r.gate_safety_distance_m,
+            )
+        };
+        let mut v = at(next);
+        if ep.race.gates_passed > 0 {
+            v += at((next + gates.len() - 1) % gates.len());
         }
+        v
     }
 
     /// Draws a start state: a demonstration start (training, with the context's fraction), a
@@ -148,8 +174,16 @@ impl RaceTask {
             }
             _ => 0.0,
         };
+        let unsafe_gate = if self.reward.gate_safety > 0.0 {
+            let v = self.gate_safety_violation(ep, s.payload_position());
+            ep.terms.add(self.term_names.len() - 1, v);
+            self.reward.gate_safety * v
+        } else {
+            0.0
+        };
         self.reward.progress * acc.progress + acc.bonus
             - self.reward.body_rate_penalty * rates
             - off_line
+            - unsafe_gate
     }
 }

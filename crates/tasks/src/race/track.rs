@@ -127,6 +127,30 @@ impl Gate {
         ]
     }
 
+    /// `p` [m, world] in the gate frame [m]: x along the passing direction (0 on the gate
+    /// plane), y across, z up the opening.
+    #[inline]
+    pub fn local(&self, p: DVec3) -> DVec3 {
+        self.rotation.transpose() * (p - self.centre)
+    }
+
+    /// Margin [m] of a point with gate-frame coordinates `local` (see [`Gate::local`]) to the
+    /// opening's border, measured in the gate plane: `min(half_w − |y|, half_h − |z|)`,
+    /// positive inside the opening (the distance to the nearest frame edge), negative outside.
+    /// For a passage point this is the payload's clearance to the frame.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// let g = &slung_tasks::resolve_track("split_s").unwrap().gates[0]; // 1.5 m × 1.5 m
+    /// assert!((g.edge_margin(g.local(g.centre)) - 0.75).abs() < 1e-12);
+    /// assert!((g.edge_margin(g.local(g.centre + 0.5 * DVec3::Y + 0.1 * DVec3::Z)) - 0.25).abs() < 1e-12);
+    /// assert!(g.edge_margin(g.local(g.centre + 1.0 * DVec3::Z)) < 0.0);
+    /// ```
+    #[inline]
+    pub fn edge_margin(&self, local: DVec3) -> f64 {
+        (self.half[0] - local.y.abs()).min(self.half[1] - local.z.abs())
+    }
+
     /// Distance [m] from `p` [m, world] to the nearest point of the opening (the rectangle in
     /// the gate plane), shrunk by `margin` [m] on every side as in
     /// [`Gate::crossing_with_margin`]. Zero on the opening itself.
