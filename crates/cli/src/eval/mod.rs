@@ -7,6 +7,7 @@
 //! [`report`] records the flights and writes the figures, CSVs and the 3D replay.
 
 mod hover;
+mod physics;
 mod race;
 mod report;
 mod stats;
@@ -148,14 +149,15 @@ impl EndInfo {
 }
 
 /// Steps every eval env with the policy up to the time limit; after each step calls
-/// `visit(step, env id, env)` for each env that was still running before that step. With a
-/// `recorder` (`--report`), it sees each step's states and actions (it only reads them: the
-/// flights are the same); its recording is returned.
+/// `visit(step, env id, env)` for each env that was still running before that step. `physics`
+/// sees every step's states and actions, and with `--report` a recorder does (both only read
+/// them: the flights are the same); the recording is returned.
 fn drive(
     env: &mut VecEnv,
     policy: &Policy,
     max_steps: usize,
     args: &EvalArgs,
+    physics: &mut physics::PhysicsProbe,
     mut visit: impl FnMut(usize, usize, &VecEnv),
 ) -> Result<Option<report::Recording>> {
     let n = env.num_envs();
@@ -174,7 +176,9 @@ fn drive(
         if let Some(r) = recorder.as_mut() {
             r.before_step(env, &actions);
         }
+        physics.before_step(env, &actions);
         env.step(&actions)?;
+        physics.after_step(env, &was_active);
         for e in (0..n).filter(|&e| was_active[e]) {
             visit(step, e, env);
         }

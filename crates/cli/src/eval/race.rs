@@ -5,7 +5,8 @@ use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
-use super::report::{LapTimes, ReportInput};
+use super::physics::{PhysicsProbe, PhysicsSummary};
+use super::report::{GateMargins, LapTimes, ReportInput};
 use super::stats::{min_mean_max, Spread};
 use super::{
     drive, ended, eval_env, fmt_opt, write_report, write_summary, EndInfo, EvalArgs, Mean, RunInfo,
@@ -73,7 +74,41 @@ struct RaceEpisodeOut {
     max_speed_mps: f64,
     quad_proximity_events: u32,
     quad_gate_contacts: u32,
+    /// The payload's smallest margin to a gate frame over its passages [m] (none without one).
+    gate_margin_min_m: Option<f64>,
     episode_return: f64,
+}
+
+/// The payload's margin to the frame at gate passages [m] (`Gate::edge_margin` of the
+/// crossing point: its distance to the opening's nearest edge), over the passages counted.
+#[derive(Debug, Serialize)]
+struct MarginStats {
+    p10: Option<f64>,
+    median: Option<f64>,
+    min: Option<f64>,
+    /// Passages.
+    count: usize,
+}
+
+impl MarginStats {
+    fn of(v: &[f64]) -> Self {
+        let s = Spread::of(v);
+        Self {
+            p10: s.p10,
+            median: s.median,
+            min: min_mean_max(v).map(|e| e.min),
+            count: s.count,
+        }
+    }
+}
+
+/// [`MarginStats`] of one gate's passages.
+#[derive(Debug, Serialize)]
+struct GateMarginStats {
+    /// Gate index (0-based, track order).
+    gate: usize,
+    #[serde(flatten)]
+    stats: MarginStats,
 }
 
 #[derive(Debug, Serialize)]
@@ -94,6 +129,12 @@ struct RaceEvalOut {
     max_speed_mps: f64,
     episode_return: Mean,
     #[serde(flatten)]
+    physics: PhysicsSummary,
+    /// Margin to the frame over every gate passage of every episode [m].
+    gate_margin_m: MarginStats,
+    /// The same per gate.
+    gate_margin_by_gate_m: Vec<GateMarginStats>,
+    #[serde(flatten)]
     run: RunInfo,
     per_episode: Vec<RaceEpisodeOut>,
 }
@@ -106,6 +147,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         .map(|t| t.spec.name.clone())
         .unwrap_or_default();
     let n_quads = task.model().n();
+    let n_gates = task.track().map_or(0, |t| t.len());
     let dt = task.control_dt();
     let max_steps = task.max_episode_steps_for(ResetMode::Eval) as usize;
     let n = args.episodes;
@@ -113,41 +155,63 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let mut lap_times: Vec<Vec<f64>> = vec![Vec::new(); n];
     let mut seen_flying = vec![0u32; n];
     let mut episodes: Vec<Option<RaceEpisodeOut>> = vec![None; n];
-    let recording = drive(&mut env, policy, max_steps, args, |_, e, env| {
-        let ep = *env.episode(e);
-        if ep.race.flying_laps > seen_flying[e] {
-            lap_times[e].push(ep.race.last_flying_lap);
-            seen_flying[e] = ep.race.flying_laps;
-        }
-        if let Some(f) = env.finished(e).copied() {
-            let EndInfo {
-                crashed,
-                what,
-                pos,
-                speed,
-            } = EndInfo::of(f.termination);
-            episodes[e] = Some(RaceEpisodeOut {
-                episode: e,
-                laps: ep.race.laps,
-                first_lap_s: ep
-                    .race
-                    .first_lap_time
-                    .is_finite()
-                    .then_some(ep.race.first_lap_time),
-                lap_times_s: lap_times[e].clone(),
-                gates_passed: ep.race.gates_passed,
-                crashed,
-                termination: what,
-                crash_position: pos,
-                impact_speed_mps: speed,
-                duration_s: f64::from(f.steps) * dt,
-                max_speed_mps: ep.max_speed,
-                quad_proximity_events: ep.race.proximity_events,
-                quad_gate_contacts: ep.race.quad_gate_contacts,
-                episode_return: f.ret,
-            });
-        }
-    })?;
+    let mut seen_gates = vec![0u32; n];
+    let mut margins: Vec<Vec<f64>> = vec![Vec::new(); n_gates];
+    let mut episode_min_margin = vec![f64::INFINITY; n];
+    let mut physics = PhysicsProbe::new(env.task(), n);
+    let recording = drive(
+        &mut env,
+        policy,
+        max_steps,
+        args,
+        &mut physics,
+        |_, e, env| {
+            let ep = *env.episode(e);
+            if ep.race.gates_passed > seen_gates[e] {
+                // One passage a step at most: a gate is metres from the next.
+                let gate = (ep.race.gates_passed - 1) as usize % n_gates;
+                let m = ep.race.last_passage_margin_m;
+                margins[gate].push(m);
+                episode_min_margin[e] = episode_min_margin[e].min(m);
+                seen_gates[e] = ep.race.gates_passed;
+            }
+            if ep.race.flying_laps > seen_flying[e] {
+                lap_times[e].push(ep.race.last_flying_lap);
+                seen_flying[e] = ep.race.flying_laps;
+            }
+            if let Some(f) = env.finished(e).copied() {
+                let EndInfo {
+                    crashed,
+                    what,
+                    pos,
+                    speed,
+                } = EndInfo::of(f.termination);
+                episodes[e] = Some(RaceEpisodeOut {
+                    episode: e,
+                    laps: ep.race.laps,
+                    first_lap_s: ep
+                        .race
+                        .first_lap_time
+                        .is_finite()
+                        .then_some(ep.race.first_lap_time),
+                    lap_times_s: lap_times[e].clone(),
+                    gates_passed: ep.race.gates_passed,
+                    crashed,
+                    termination: what,
+                    crash_position: pos,
+                    impact_speed_mps: speed,
+                    duration_s: f64::from(f.steps) * dt,
+                    max_speed_mps: ep.max_speed,
+                    quad_proximity_events: ep.race.proximity_events,
+                    quad_gate_contacts: ep.race.quad_gate_contacts,
+                    gate_margin_min_m: episode_min_margin[e]
+                        .is_finite()
+                        .then_some(episode_min_margin[e]),
+                    episode_return: f.ret,
+                });
+            }
+        },
+    )?;
     let per = ended(episodes);
     let flying: Vec<f64> = per
         .iter()
@@ -155,6 +219,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         .collect();
     let first: Vec<f64> = per.iter().filter_map(|e| e.first_lap_s).collect();
     let clean = per.iter().filter(|e| e.laps >= 3 && !e.crashed).count();
+    let all_margins: Vec<f64> = margins.iter().flatten().copied().collect();
     let out = RaceEvalOut {
         task: name,
         track: track_name,
@@ -169,6 +234,16 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         crashes_by_cause: ByCause::of(&per),
         max_speed_mps: per.iter().map(|e| e.max_speed_mps).fold(0.0, f64::max),
         episode_return: Mean::over(per.iter().map(|e| e.episode_return), n),
+        physics: physics.summary(),
+        gate_margin_m: MarginStats::of(&all_margins),
+        gate_margin_by_gate_m: margins
+            .iter()
+            .enumerate()
+            .map(|(gate, v)| GateMarginStats {
+                gate,
+                stats: MarginStats::of(v),
+            })
+            .collect(),
         run: RunInfo::new(args, max_steps, dt),
         per_episode: per,
     };
@@ -244,6 +319,14 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         );
     }
     outln!("  max speed {:.1} m/s", out.max_speed_mps);
+    outln!("{}", out.physics.line());
+    outln!(
+        "  gate margin (payload to frame at passages) p10 {} m  median {}  min {}  ({} passages)",
+        fmt_opt(out.gate_margin_m.p10, 3),
+        fmt_opt(out.gate_margin_m.median, 3),
+        fmt_opt(out.gate_margin_m.min, 3),
+        out.gate_margin_m.count
+    );
     let json = write_summary(args, &out)?;
     let input = recording.as_ref().map(|recording| ReportInput {
         summary_json: &json,
@@ -259,6 +342,9 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         laps: Some(LapTimes {
             first_lap_s: first,
             flying_lap_s: flying,
+        }),
+        gate_margins: Some(GateMargins {
+            per_gate_m: margins,
         }),
     });
     write_report(args, input)

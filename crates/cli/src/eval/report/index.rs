@@ -55,9 +55,9 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
     }
 }
 
-/// The index page for `summary` (the summary JSON's value), the drawn sections and, for race,
-/// the lap-time figure.
-pub fn index_html(title: &str, summary: &Value, sections: &[Section<'_>], laps: bool) -> String {
+/// The index page for `summary` (the summary JSON's value), the drawn sections and, for race
+/// (`race`), the lap-time and gate-margin figures.
+pub fn index_html(title: &str, summary: &Value, sections: &[Section<'_>], race: bool) -> String {
     let mut h = String::new();
     let t = html_escape(title);
     let _ = write!(
@@ -82,10 +82,12 @@ figure{{margin:12px 0}}.scroll{{overflow-x:auto}}</style></head><body>\n<h1>slun
         );
     }
     h.push_str("</table>\n");
-    if laps {
+    if race {
         h.push_str(
             "<h2>Lap times, all episodes</h2>\n<figure><a href=\"lap_times.svg\">\
-<img src=\"lap_times.png\" alt=\"lap-time histogram\"></a></figure>\n",
+<img src=\"lap_times.png\" alt=\"lap-time histogram\"></a></figure>\n\
+<h2>Margin to the gate frames, all passages</h2>\n<figure><a href=\"gate_margins.svg\">\
+<img src=\"gate_margins.png\" alt=\"payload margin to the frame per gate\"></a></figure>\n",
         );
     }
     for s in sections {

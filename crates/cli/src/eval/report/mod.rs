@@ -14,6 +14,6 @@ mod record;
 mod replay;
 mod write;
 
-pub use figures::LapTimes;
+pub use figures::{GateMargins, LapTimes};
 pub use record::{Recorder, Recording};
 pub use write::{write_report, ReportInput};

@@ -5,6 +5,7 @@
 //! DIR/index.html          summary table, links, the drawn episodes' figures
 //! DIR/replay.html         3D replay of every episode (self-contained)
 //! DIR/lap_times.{png,svg,json}   race: lap-time histogram over all episodes, and its data
+//! DIR/gate_margins.{png,svg,json}   race: the payload's margin to the frame at every passage, per gate
 //! DIR/{best,median}/      the best and the median episode:
 //!     path3d, speed, thrust, body_rates, tensions[, goal_distance] .{png,svg}
 //!     trajectory.csv      one row per control step (columns: csv.rs)
@@ -17,8 +18,8 @@ use anyhow::{Context, Result};
 
 use super::csv::trajectory_csv;
 use super::figures::{
-    save, BodyRates, EpisodeSeries, GoalDistance, LapHistogram, LapTimes, Path3d, Speed, Tensions,
-    Thrust,
+    save, BodyRates, EpisodeSeries, GateMargins, GoalDistance, LapHistogram, LapTimes,
+    MarginFigure, Path3d, Speed, Tensions, Thrust,
 };
 use super::index::{index_html, Section};
 use super::output_dir::prepare;
@@ -43,6 +44,8 @@ pub struct ReportInput<'a> {
     pub labels: Vec<String>,
     /// Race: every lap of every episode, for the histogram.
     pub laps: Option<LapTimes>,
+    /// Race: every passage's margin to the frame, per gate.
+    pub gate_margins: Option<GateMargins>,
 }
 
 /// Writes the report of `input` into `dir` (see the module doc); only these files are written.
@@ -139,6 +142,18 @@ pub fn write_report(dir: &Path, input: &ReportInput<'_>) -> Result<()> {
         crate::write_atomic(
             &dir.join("lap_times.json"),
             serde_json::to_string(laps)?.as_bytes(),
+        )?;
+    }
+    if let Some(m) = &input.gate_margins {
+        let title = format!(
+            "{}: payload margin to the frame at each gate passage ({} episodes)",
+            sc.task,
+            rec.episodes.len()
+        );
+        save(&MarginFigure(m, &title), &dir.join("gate_margins"))?;
+        crate::write_atomic(
+            &dir.join("gate_margins.json"),
+            serde_json::to_string(m)?.as_bytes(),
         )?;
     }
     let mut order = vec![
