@@ -22,7 +22,8 @@ import torch
 from conftest import REPO, slung_bin
 
 pytest.importorskip("slung", reason="the `slung` extension is not built")
-from slung_train import recipe as rc  # noqa: E402
+from slung_train import recipe as rc
+from slung_train import recipe_file  # noqa: E402
 
 #: Three stages (scratch, resume with a first-segment-only option and an override, warm start),
 #: segments of 2 iterations; a few seconds of training in all.
@@ -281,6 +282,27 @@ def test_race_target_rule_takes_the_fastest_candidate_that_is_clean_enough() -> 
     assert pick("race_target", ["fastest-unsafe"]) == "fastest-unsafe"
     reps["less-unsafe"] = rep(0.92, 4, 7.0)
     assert pick("race_target", ["fastest-unsafe", "less-unsafe"]) == "less-unsafe"
+
+
+def test_race_physical_rule_takes_the_fastest_clean_candidate_within_the_physical_bounds() -> None:
+    def rep(clean: float, first: float, compressed: float | None, p99: float) -> dict[str, object]:
+        r: dict[str, object] = {"clean_fraction": clean, "crashes": 0, "first_lap_s": {"median": first}}
+        if compressed is not None:
+            r.update(compressed_fraction=compressed, link_tension_n={"p50": 10.0, "p99": p99})
+        return r
+
+    reps = {
+        "shaking-fast": rep(0.99, 6.6, 0.14, 1200.0),
+        "physical-slow": rep(0.97, 6.9, 0.0, 60.0),
+        "physical-fast": rep(0.96, 6.8, 0.01, 100.0),
+        "physical-unclean": rep(0.80, 6.5, 0.0, 50.0),
+        "no-physics": rep(1.0, 6.0, None, 0.0),
+    }
+    pick = lambda names: min(names, key=lambda n: rc.RULES["race_physical"](reps[n]))  # noqa: E731
+    assert recipe_file.is_physical(reps["physical-fast"]) and not recipe_file.is_physical(reps["no-physics"])
+    assert pick(reps) == "physical-fast"
+    assert pick(["shaking-fast", "physical-unclean"]) == "physical-unclean"
+    assert pick(["shaking-fast", "no-physics"]) == "no-physics"  # neither physical: race_target
 
 
 def test_shipped_recipes_load() -> None:

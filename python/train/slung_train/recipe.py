@@ -96,6 +96,11 @@ def _summarize_eval(rep: dict[str, Any]) -> dict[str, Any]:
     for k in ("final_position_error_m", "first_lap_s", "lap_time_s"):
         if isinstance(rep.get(k), dict):
             row[k] = {m: rep[k].get(m) for m in ("median", "p10", "p90")}
+    if "compressed_fraction" in rep:
+        row["compressed_fraction"] = rep["compressed_fraction"]
+    for k in ("link_tension_n", "payload_accel_mps2"):
+        if isinstance(rep.get(k), dict):
+            row[k] = {m: rep[k].get(m) for m in ("p50", "p99")}
     return row
 
 

@@ -74,7 +74,9 @@ class Select:
     #: "hover": fewest crashes, then smallest median final error; "race": largest clean
     #: fraction, then fewest crashes, then smallest median first lap; "race_target": of the
     #: candidates with a clean fraction ≥ `RACE_TARGET_CLEAN` (0.95), the smallest median first
-    #: lap; if none has it, the "race" order.
+    #: lap; if none has it, the "race" order; "race_physical": the candidates within the
+    #: physical bounds (`is_physical`: links pushing in ≤ 1 % of steps, tension p99 ≤ 100 N)
+    #: first, each group in the "race_target" order.
     rule: str
     #: `slung eval --set` overrides of the evaluation (e.g. a finer `sim.substeps`).
     overrides: list[str] = field(default_factory=list)
@@ -451,9 +453,31 @@ def _race_target_key(rep: dict[str, Any]) -> tuple:
     return (1, *_race_key(rep))
 
 
+#: The physical bounds the `race_physical` rule asks of a candidate (issue 39): the fraction of
+#: control steps with a link pushing, and the 99th percentile of the link tension [N] (3 x one
+#: quad's 33.2 N thrust), both as `slung eval --json` reports them.
+PHYSICAL_COMPRESSED_FRACTION = 0.01
+PHYSICAL_TENSION_P99_N = 100.0
+
+
+def is_physical(rep: dict[str, Any]) -> bool:
+    """True when the eval report `rep` flies within the physical bounds: links pushing in at
+    most `PHYSICAL_COMPRESSED_FRACTION` of the steps and a link tension p99 of at most
+    `PHYSICAL_TENSION_P99_N` (a report without those figures is not physical)."""
+    compressed = rep.get("compressed_fraction")
+    p99 = (rep.get("link_tension_n") or {}).get("p99")
+    return (compressed is not None and p99 is not None and compressed <= PHYSICAL_COMPRESSED_FRACTION
+            and p99 <= PHYSICAL_TENSION_P99_N)
+
+
+def _race_physical_key(rep: dict[str, Any]) -> tuple:
+    return (0 if is_physical(rep) else 1, *_race_target_key(rep))
+
+
 #: Selection rules: a sort key of a `slung eval --json` report (smallest wins; ties go to the
 #: earlier candidate).
-RULES = {"hover": _hover_key, "race": _race_key, "race_target": _race_target_key}
+RULES = {"hover": _hover_key, "race": _race_key, "race_target": _race_target_key,
+         "race_physical": _race_physical_key}
 
 
 def es_candidates(es: Es) -> list[int]:
