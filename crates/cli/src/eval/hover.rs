@@ -5,7 +5,7 @@ use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
-use super::physics::{PhysicsProbe, PhysicsSummary};
+use super::physics::PhysicsSummary;
 use super::report::ReportInput;
 use super::stats::{min_mean_max, Spread};
 use super::{
@@ -79,51 +79,43 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let mut speed_sum = vec![0.0; n];
     let mut window_steps = vec![0usize; n];
     let mut episodes: Vec<Option<EpisodeOut>> = vec![None; n];
-    let mut physics = PhysicsProbe::new(env.task(), n);
-    let recording = drive(
-        &mut env,
-        policy,
-        max_steps,
-        args,
-        &mut physics,
-        |step, e, env| {
-            let fin = env.finished(e).copied();
-            let terminated = fin.is_some_and(|f| f.termination.is_some());
-            if !terminated && step + window >= max_steps {
-                let s = slung_dynamics::StateRef::new(env.state(e), model.layout());
-                dist_sum[e] += (s.payload_position() - goal).length();
-                offset_sum[e] += s.payload_position() - goal;
-                rate_sum[e] += (0..n_quads)
-                    .map(|i| s.quad_angular_velocity(i).length())
-                    .sum::<f64>()
-                    / n_quads as f64;
-                speed_sum[e] += s.payload_velocity().length();
-                window_steps[e] += 1;
-            }
-            if let Some(f) = fin {
-                let EndInfo {
-                    crashed,
-                    what,
-                    pos,
-                    speed,
-                } = EndInfo::of(f.termination);
-                let full = window_steps[e] == window;
-                episodes[e] = Some(EpisodeOut {
-                    episode: e,
-                    crashed,
-                    termination: what,
-                    crash_position: pos,
-                    impact_speed_mps: speed,
-                    duration_s: f64::from(f.steps) * dt,
-                    final_position_error_m: full.then(|| dist_sum[e] / window as f64),
-                    final_offset_m: full.then(|| (offset_sum[e] / window as f64).to_array()),
-                    final_body_rate_radps: full.then(|| rate_sum[e] / window as f64),
-                    final_speed_mps: full.then(|| speed_sum[e] / window as f64),
-                    episode_return: f.ret,
-                });
-            }
-        },
-    )?;
+    let driven = drive(&mut env, policy, max_steps, args, |step, e, env| {
+        let fin = env.finished(e).copied();
+        let terminated = fin.is_some_and(|f| f.termination.is_some());
+        if !terminated && step + window >= max_steps {
+            let s = slung_dynamics::StateRef::new(env.state(e), model.layout());
+            dist_sum[e] += (s.payload_position() - goal).length();
+            offset_sum[e] += s.payload_position() - goal;
+            rate_sum[e] += (0..n_quads)
+                .map(|i| s.quad_angular_velocity(i).length())
+                .sum::<f64>()
+                / n_quads as f64;
+            speed_sum[e] += s.payload_velocity().length();
+            window_steps[e] += 1;
+        }
+        if let Some(f) = fin {
+            let EndInfo {
+                crashed,
+                what,
+                pos,
+                speed,
+            } = EndInfo::of(f.termination);
+            let full = window_steps[e] == window;
+            episodes[e] = Some(EpisodeOut {
+                episode: e,
+                crashed,
+                termination: what,
+                crash_position: pos,
+                impact_speed_mps: speed,
+                duration_s: f64::from(f.steps) * dt,
+                final_position_error_m: full.then(|| dist_sum[e] / window as f64),
+                final_offset_m: full.then(|| (offset_sum[e] / window as f64).to_array()),
+                final_body_rate_radps: full.then(|| rate_sum[e] / window as f64),
+                final_speed_mps: full.then(|| speed_sum[e] / window as f64),
+                episode_return: f.ret,
+            });
+        }
+    })?;
     let per_episode = ended(episodes);
     let crashes = per_episode.iter().filter(|e| e.crashed).count();
     let errs: Vec<f64> = per_episode
@@ -141,7 +133,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         final_position_error_m: mean_max(&errs),
         final_speed_mps: mean_max(&speeds),
         episode_return: Mean::over(per_episode.iter().map(|e| e.episode_return), n),
-        physics: physics.summary(),
+        physics: driven.physics,
         run: RunInfo::new(args, max_steps, dt),
         per_episode,
     };
@@ -194,7 +186,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     );
     outln!("{}", out.physics.line());
     let json = write_summary(args, &out)?;
-    let input = recording.as_ref().map(|recording| ReportInput {
+    let input = driven.recording.as_ref().map(|recording| ReportInput {
         summary_json: &json,
         recording,
         figure: out

@@ -148,19 +148,26 @@ impl EndInfo {
     }
 }
 
+/// What [`drive`] returns besides the visits: the recording (with `--report`) and the
+/// flights' physics.
+struct Driven {
+    recording: Option<report::Recording>,
+    physics: physics::PhysicsSummary,
+}
+
 /// Steps every eval env with the policy up to the time limit; after each step calls
-/// `visit(step, env id, env)` for each env that was still running before that step. `physics`
-/// sees every step's states and actions, and with `--report` a recorder does (both only read
-/// them: the flights are the same); the recording is returned.
+/// `visit(step, env id, env)` for each env that was still running before that step. A physics
+/// probe sees every step's states and actions, and with `--report` a recorder does (both only
+/// read them: the flights are the same).
 fn drive(
     env: &mut VecEnv,
     policy: &Policy,
     max_steps: usize,
     args: &EvalArgs,
-    physics: &mut physics::PhysicsProbe,
     mut visit: impl FnMut(usize, usize, &VecEnv),
-) -> Result<Option<report::Recording>> {
+) -> Result<Driven> {
     let n = env.num_envs();
+    let mut physics = physics::PhysicsProbe::new(env.task(), n);
     let mut recorder = args
         .report
         .as_ref()
@@ -191,14 +198,18 @@ fn drive(
         });
     }
     progress.finish();
-    match recorder {
+    let recording = match recorder {
         Some(r) => {
             // The final samples carry the policy's action at the final state (never flown).
             policy.run(env.observations(), &mut actions)?;
-            Ok(Some(r.finish(env, &actions)))
+            Some(r.finish(env, &actions))
         }
-        None => Ok(None),
-    }
+        None => None,
+    };
+    Ok(Driven {
+        recording,
+        physics: physics.summary(),
+    })
 }
 
 /// Eval envs: one per episode, eval start distribution, frozen when finished.
@@ -213,6 +224,22 @@ fn eval_env(task: Task, args: &EvalArgs) -> Result<VecEnv> {
             auto_reset: false,
         },
     )?)
+}
+
+/// Eval envs of built-in task `name` for unit tests: `n` envs, seed 3, one thread.
+#[cfg(test)]
+fn test_env(name: &str, n: usize) -> VecEnv {
+    VecEnv::new(
+        Task::builtin(name).unwrap(),
+        VecEnvConfig {
+            num_envs: n,
+            seed: 3,
+            threads: 1,
+            mode: ResetMode::Eval,
+            auto_reset: false,
+        },
+    )
+    .unwrap()
 }
 
 /// The per-episode outputs, once every episode has ended (eval envs run to the time limit).

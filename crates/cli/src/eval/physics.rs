@@ -170,26 +170,13 @@ impl PhysicsSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use slung_tasks::ResetMode;
-    use slung_vecenv::VecEnvConfig;
 
-    /// Hover1 held at the static hover thrust with no rates, from the eval start: the link
-    /// carries about the payload's weight (m0 g = 4.9 N) and never pushes, and the probe
-    /// counts one tension per link and step.
+    /// race1 held at the hover thrust with no rates, from the eval start: the link carries
+    /// about the payload's weight (m0 g = 4.9 N) and never pushes, and the probe counts one
+    /// tension per link and step.
     #[test]
     fn a_hanging_payload_pulls_with_its_weight() {
-        let task = Task::builtin("race1").unwrap();
-        let mut env = VecEnv::new(
-            task,
-            VecEnvConfig {
-                num_envs: 2,
-                seed: 3,
-                threads: 1,
-                mode: ResetMode::Eval,
-                auto_reset: false,
-            },
-        )
-        .unwrap();
+        let mut env = super::super::test_env("race1", 2);
         let mut probe = PhysicsProbe::new(env.task(), 2);
         let hover =
             env.task().model().total_mass() * 9.81 / env.task().model().max_collective_thrust();

@@ -5,7 +5,7 @@ use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
-use super::physics::{PhysicsProbe, PhysicsSummary};
+use super::physics::PhysicsSummary;
 use super::report::{GateMargins, LapTimes, ReportInput};
 use super::stats::{min_mean_max, Spread};
 use super::{
@@ -158,60 +158,52 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let mut seen_gates = vec![0u32; n];
     let mut margins: Vec<Vec<f64>> = vec![Vec::new(); n_gates];
     let mut episode_min_margin = vec![f64::INFINITY; n];
-    let mut physics = PhysicsProbe::new(env.task(), n);
-    let recording = drive(
-        &mut env,
-        policy,
-        max_steps,
-        args,
-        &mut physics,
-        |_, e, env| {
-            let ep = *env.episode(e);
-            if ep.race.gates_passed > seen_gates[e] {
-                // One passage a step at most: a gate is metres from the next.
-                let gate = (ep.race.gates_passed - 1) as usize % n_gates;
-                let m = ep.race.last_passage_margin_m;
-                margins[gate].push(m);
-                episode_min_margin[e] = episode_min_margin[e].min(m);
-                seen_gates[e] = ep.race.gates_passed;
-            }
-            if ep.race.flying_laps > seen_flying[e] {
-                lap_times[e].push(ep.race.last_flying_lap);
-                seen_flying[e] = ep.race.flying_laps;
-            }
-            if let Some(f) = env.finished(e).copied() {
-                let EndInfo {
-                    crashed,
-                    what,
-                    pos,
-                    speed,
-                } = EndInfo::of(f.termination);
-                episodes[e] = Some(RaceEpisodeOut {
-                    episode: e,
-                    laps: ep.race.laps,
-                    first_lap_s: ep
-                        .race
-                        .first_lap_time
-                        .is_finite()
-                        .then_some(ep.race.first_lap_time),
-                    lap_times_s: lap_times[e].clone(),
-                    gates_passed: ep.race.gates_passed,
-                    crashed,
-                    termination: what,
-                    crash_position: pos,
-                    impact_speed_mps: speed,
-                    duration_s: f64::from(f.steps) * dt,
-                    max_speed_mps: ep.max_speed,
-                    quad_proximity_events: ep.race.proximity_events,
-                    quad_gate_contacts: ep.race.quad_gate_contacts,
-                    gate_margin_min_m: episode_min_margin[e]
-                        .is_finite()
-                        .then_some(episode_min_margin[e]),
-                    episode_return: f.ret,
-                });
-            }
-        },
-    )?;
+    let driven = drive(&mut env, policy, max_steps, args, |_, e, env| {
+        let ep = *env.episode(e);
+        if ep.race.gates_passed > seen_gates[e] {
+            // One passage a step at most: a gate is metres from the next.
+            let gate = (ep.race.gates_passed - 1) as usize % n_gates;
+            let m = ep.race.last_passage_margin_m;
+            margins[gate].push(m);
+            episode_min_margin[e] = episode_min_margin[e].min(m);
+            seen_gates[e] = ep.race.gates_passed;
+        }
+        if ep.race.flying_laps > seen_flying[e] {
+            lap_times[e].push(ep.race.last_flying_lap);
+            seen_flying[e] = ep.race.flying_laps;
+        }
+        if let Some(f) = env.finished(e).copied() {
+            let EndInfo {
+                crashed,
+                what,
+                pos,
+                speed,
+            } = EndInfo::of(f.termination);
+            episodes[e] = Some(RaceEpisodeOut {
+                episode: e,
+                laps: ep.race.laps,
+                first_lap_s: ep
+                    .race
+                    .first_lap_time
+                    .is_finite()
+                    .then_some(ep.race.first_lap_time),
+                lap_times_s: lap_times[e].clone(),
+                gates_passed: ep.race.gates_passed,
+                crashed,
+                termination: what,
+                crash_position: pos,
+                impact_speed_mps: speed,
+                duration_s: f64::from(f.steps) * dt,
+                max_speed_mps: ep.max_speed,
+                quad_proximity_events: ep.race.proximity_events,
+                quad_gate_contacts: ep.race.quad_gate_contacts,
+                gate_margin_min_m: episode_min_margin[e]
+                    .is_finite()
+                    .then_some(episode_min_margin[e]),
+                episode_return: f.ret,
+            });
+        }
+    })?;
     let per = ended(episodes);
     let flying: Vec<f64> = per
         .iter()
@@ -234,7 +226,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         crashes_by_cause: ByCause::of(&per),
         max_speed_mps: per.iter().map(|e| e.max_speed_mps).fold(0.0, f64::max),
         episode_return: Mean::over(per.iter().map(|e| e.episode_return), n),
-        physics: physics.summary(),
+        physics: driven.physics,
         gate_margin_m: MarginStats::of(&all_margins),
         gate_margin_by_gate_m: margins
             .iter()
@@ -328,7 +320,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         out.gate_margin_m.count
     );
     let json = write_summary(args, &out)?;
-    let input = recording.as_ref().map(|recording| ReportInput {
+    let input = driven.recording.as_ref().map(|recording| ReportInput {
         summary_json: &json,
         recording,
         figure: out.per_episode.iter().map(|e| e.first_lap_s).collect(),

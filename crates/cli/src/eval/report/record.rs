@@ -331,25 +331,13 @@ pub struct Recording {
 mod tests {
     use super::*;
     use slung_tasks::ResetMode;
-    use slung_vecenv::VecEnvConfig;
 
     /// Full thrust on every quad: the payload climbs out of the arena and the episode ends
     /// early. The trace holds one sample per step flown plus the final state; the recorded
     /// thrust is limited by the model's 4 motors, and sample 0 is the start state.
     #[test]
     fn one_sample_per_step_plus_the_final_state() {
-        let task = Task::builtin("hover1").unwrap();
-        let mut env = VecEnv::new(
-            task,
-            VecEnvConfig {
-                num_envs: 2,
-                seed: 3,
-                threads: 1,
-                mode: ResetMode::Eval,
-                auto_reset: false,
-            },
-        )
-        .unwrap();
+        let mut env = crate::eval::test_env("hover1", 2);
         let layout = env.task().model().layout();
         let start = StateRef::new(env.state(1), layout).payload_position();
         let mut rec = Recorder::new(env.task(), 2);
