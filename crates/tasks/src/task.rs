@@ -402,7 +402,11 @@ impl Task {
                     &mut scratch.dynamics,
                     &mut scratch.tensions,
                 );
-                measure.add_tensions(&scratch.tensions, physical.link_tension_bound_n);
+                measure.add_tensions(
+                    &scratch.tensions,
+                    physical.link_tension_floor_n,
+                    physical.link_tension_bound_n,
+                );
             }
             let s = StateRef::new(state, layout);
             if let Some(r) = self.race() {

@@ -25,6 +25,7 @@ fn the_builtins_are_seed_faithful_and_their_toml_unchanged() {
             "link_compression",
             "link_tension_excess",
             "link_tension_bound_n",
+            "link_tension_floor_n",
             "action_rate_penalty",
             "gate_safety",
         ] {
@@ -101,6 +102,14 @@ fn compression_is_charged_only_when_a_link_pushes() {
     let c = ep.terms[1];
     assert!(c > 5.0, "compression {c} N");
     assert!((out_plain.reward - out.reward - 2.0 * c).abs() < 1e-12);
+    // With a floor above the hanging payload's 4.9 N, a taut link is charged what it lacks.
+    let floored = race1_with("link_compression = 2.0\nlink_tension_floor_n = 6.0");
+    let (_, ep, _) = coast(&floored, p, 0.0, true);
+    assert!(
+        (ep.terms[1] - (6.0 - 0.5 * 9.81)).abs() < 0.2,
+        "{}",
+        ep.terms[1]
+    );
 }
 
 /// Command changes: the first step of an episode is free; after it each step costs
@@ -184,6 +193,10 @@ fn bad_values_are_refused_by_name() {
     for (line, field) in [
         ("link_compression = -1.0", "reward.link_compression"),
         ("link_tension_bound_n = 0.0", "reward.link_tension_bound_n"),
+        (
+            "link_tension_floor_n = 100.0",
+            "reward.link_tension_floor_n",
+        ),
         ("action_rate_penalty = nan", "reward.action_rate_penalty"),
         ("gate_safety = -0.1", "reward.gate_safety"),
         ("gate_safety_margin_m = 0.0", "reward.gate_safety_margin_m"),

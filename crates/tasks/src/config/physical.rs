@@ -10,8 +10,10 @@ use crate::TaskError;
 
 /// Penalties on unphysical flight, per control step (subtracted from the reward):
 ///
-/// - `link_compression · C`, with `C = mean over the step's substeps of Σ_i max(0, −T_i)` [N]:
-///   the links' compression (a rigid link pushing; a cable cannot);
+/// - `link_compression · C`, with `C = mean over the step's substeps of Σ_i max(0, F − T_i)` [N]
+///   and `F = link_tension_floor_n` (default 0): the links' compression (a rigid link pushing;
+///   a cable cannot), or with `F > 0` their tension below a floor, so that links stay taut with
+///   a margin (a slack cable is no longer a rigid link);
 /// - `link_tension_excess · E`, with `E = mean over substeps of Σ_i max(0, T_i − link_tension_bound_n)`
 ///   [N]: tension beyond the bound;
 /// - `action_rate_penalty · D`, with `D = mean over quads of ‖a_i − a_i⁻‖²` [1] (policy units,
@@ -46,6 +48,10 @@ pub struct PhysicalReward {
     /// thrust at the seed's motors).
     #[serde(skip_serializing_if = "is_default_bound")]
     pub link_tension_bound_n: f64,
+    /// The floor [N] below which `link_compression` charges tension: 0 (default) charges only
+    /// pushing links.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub link_tension_floor_n: f64,
     /// Penalty per unit of mean-over-quads squared command change ‖a − a⁻‖² per step. Default 0
     /// (off).
     #[serde(skip_serializing_if = "is_zero")]
@@ -68,6 +74,7 @@ impl Default for PhysicalReward {
             link_compression: 0.0,
             link_tension_excess: 0.0,
             link_tension_bound_n: DEFAULT_BOUND_N,
+            link_tension_floor_n: 0.0,
             action_rate_penalty: 0.0,
         }
     }
@@ -75,19 +82,21 @@ impl Default for PhysicalReward {
 
 impl PhysicalReward {
     /// Names of the keys of `[reward]` this struct reads.
-    pub const KEYS: [&'static str; 4] = [
+    pub const KEYS: [&'static str; 5] = [
         "link_compression",
         "link_tension_excess",
         "link_tension_bound_n",
+        "link_tension_floor_n",
         "action_rate_penalty",
     ];
 
-    /// Checks every weight finite and ≥ 0 and the bound finite and > 0; errors name
-    /// `{prefix}.field`.
+    /// Checks every weight and the floor finite and ≥ 0 and the bound finite, > 0 and above
+    /// the floor; errors name `{prefix}.field`.
     pub fn validate(&self, prefix: &str) -> Result<(), TaskError> {
         for (n, v) in [
             ("link_compression", self.link_compression),
             ("link_tension_excess", self.link_tension_excess),
+            ("link_tension_floor_n", self.link_tension_floor_n),
             ("action_rate_penalty", self.action_rate_penalty),
         ] {
             finite_nonneg(&format!("{prefix}.{n}"), v)?;
@@ -96,6 +105,15 @@ impl PhysicalReward {
             return Err(TaskError::invalid(
                 format!("{prefix}.link_tension_bound_n"),
                 format!("must be finite and > 0, got {}", self.link_tension_bound_n),
+            ));
+        }
+        if self.link_tension_floor_n >= self.link_tension_bound_n {
+            return Err(TaskError::invalid(
+                format!("{prefix}.link_tension_floor_n"),
+                format!(
+                    "must be below link_tension_bound_n ({} N), got {}",
+                    self.link_tension_bound_n, self.link_tension_floor_n
+                ),
             ));
         }
         Ok(())
@@ -131,7 +149,7 @@ impl PhysicalReward {
 /// What one control step measured for the [`PhysicalReward`] terms, before weighting.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PhysicalMeasure {
-    /// Σ over substeps of Σ_i max(0, −T_i) [N].
+    /// Σ over substeps of Σ_i max(0, floor − T_i) [N].
     pub compression_sum: f64,
     /// Σ over substeps of Σ_i max(0, T_i − bound) [N].
     pub excess_sum: f64,
@@ -142,10 +160,10 @@ pub struct PhysicalMeasure {
 }
 
 impl PhysicalMeasure {
-    /// Adds one substep's tensions `t` [N] against `bound` [N].
-    pub fn add_tensions(&mut self, t: &[f64], bound: f64) {
+    /// Adds one substep's tensions `t` [N] against `floor` and `bound` [N].
+    pub fn add_tensions(&mut self, t: &[f64], floor: f64, bound: f64) {
         for &ti in t {
-            self.compression_sum += (-ti).max(0.0);
+            self.compression_sum += (floor - ti).max(0.0);
             self.excess_sum += (ti - bound).max(0.0);
         }
         self.substeps += 1;
@@ -171,8 +189,8 @@ impl PhysicalReward {
     /// use slung_tasks::config::{PhysicalMeasure, PhysicalReward};
     /// let p = PhysicalReward { link_compression: 0.5, ..PhysicalReward::default() };
     /// let mut m = PhysicalMeasure::default();
-    /// m.add_tensions(&[-4.0, 20.0], 100.0); // one link pushing 4 N
-    /// m.add_tensions(&[0.0, 20.0], 100.0);
+    /// m.add_tensions(&[-4.0, 20.0], 0.0, 100.0); // one link pushing 4 N
+    /// m.add_tensions(&[0.0, 20.0], 0.0, 100.0);
     /// let mut logged = Vec::new();
     /// assert_eq!(p.penalty(&m, |k, v| logged.push((k, v))), 0.5 * 2.0);
     /// assert_eq!(logged, [(0, 2.0)]);
