@@ -26,10 +26,12 @@
 //! Modules: `vecenv` (the `VecEnv` class), `snapshot` (the `Snapshot` class), `track` (the
 //! `VecEnv.track` dict), `task` (which task a name or path means), `convert` (numpy arrays in
 //! and zero-copy views out), `guard` (panics caught, a poisoned env refusing use), `mlp` (the `ExactMlp` class: policies'
-//! MLPs in fixed-order float32, the same bits on every CPU). The Python
+//! MLPs in fixed-order float32, the same bits on every CPU), `dynamics` (the `Dynamics` class:
+//! one system's equations of motion, link tensions and mixer, evaluated point-wise). The Python
 //! signatures are in `python/train/slung/slung.pyi`.
 
 mod convert;
+mod dynamics;
 mod guard;
 mod mlp;
 mod snapshot;
@@ -46,5 +48,6 @@ fn slung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vecenv::PyVecEnv>()?;
     m.add_class::<snapshot::PySnapshot>()?;
     m.add_class::<mlp::PyExactMlp>()?;
+    m.add_class::<dynamics::PyDynamics>()?;
     Ok(())
 }

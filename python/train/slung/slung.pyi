@@ -1,4 +1,5 @@
-"""Type stubs of the `slung` extension module (crates/python/src: vecenv.rs, snapshot.rs)."""
+"""Type stubs of the `slung` extension module (crates/python/src: vecenv.rs, snapshot.rs,
+mlp.rs, dynamics.rs)."""
 
 from collections.abc import Sequence
 
@@ -130,3 +131,66 @@ class ExactMlp:
     def obs_dim(self) -> int: ...
     @property
     def act_dim(self) -> int: ...
+
+class Dynamics:
+    """One system's equations of motion (slung_dynamics: n quadrotors on rigid links under one
+    rigid payload), evaluated point-wise. SI units; world frame with e3 up and gravity -g e3;
+    quaternions Hamilton [w, x, y, z], body to world; the flat state layout of
+    slung_dynamics::StateLayout (13 + 13 n values: payload x0, v0, R0, Omega0 [body]; per link
+    q_i (quad toward payload), omega_i [world]; per quad R_i, Omega_i [body]).
+
+    ``Dynamics(task)`` takes a task's system (a built-in task name or a task .toml path, as
+    ``VecEnv`` resolves it; ``overrides`` as there); ``Dynamics.from_system(text)`` a preset name
+    or a system spec's TOML text. ``attachments`` ((n, 3) [m, payload frame]) replaces the
+    attachment points rho_i. Array arguments accept anything numpy reads as float64; a wrong
+    length, a non-finite value or an unknown mode raises ``ValueError`` naming it.
+    """
+
+    def __init__(
+        self,
+        task: str,
+        overrides: Sequence[str] = (),
+        attachments: npt.ArrayLike | None = None,
+    ) -> None: ...
+    @staticmethod
+    def from_system(system: str, attachments: npt.ArrayLike | None = None) -> Dynamics: ...
+    @property
+    def n(self) -> int: ...
+    @property
+    def state_dim(self) -> int:
+        """13 + 13 n."""
+    @property
+    def task_name(self) -> str | None: ...
+    @property
+    def track(self) -> dict[str, object] | None:
+        """The race task's track (the dict of ``VecEnv.track``), or None."""
+    @property
+    def nominal_start(self) -> npt.NDArray[np.float64] | None:
+        """The race task's nominal start state (at rest, hover formation, start yaw), or None."""
+    @property
+    def params(self) -> dict[str, object]:
+        """``n``, ``gravity`` [m/s²], ``payload_mass`` [kg], ``payload_inertia`` (3×3 rows)
+        [kg m²], ``quads`` (list of dicts: ``mass``, ``inertia``, ``link_length`` [m],
+        ``attachment`` [m, payload frame]), ``arm_length`` [m], ``mixer_d`` (arm / √2) [m],
+        ``torque_coefficient`` [m], ``max_motor_thrust`` [N], ``rate_gain`` [1/s],
+        ``max_body_rate`` [rad/s]."""
+    def derivative(
+        self, state: npt.ArrayLike, input: npt.ArrayLike, mode: str = "wrench"
+    ) -> npt.NDArray[np.float64]:
+        """d state / dt, float64[state_dim]. ``input``: float64[4 n], per quad [f, Mx, My, Mz]
+        [N, N m body] (``mode="wrench"``) or [f_cmd, wx, wy, wz] [N, rad/s] (``"rates"``)."""
+    def link_tensions(
+        self, state: npt.ArrayLike, input: npt.ArrayLike, mode: str = "wrench"
+    ) -> npt.NDArray[np.float64]:
+        """Link tensions T_i [N], float64[n], positive = taut."""
+    def applied_wrench(
+        self, state: npt.ArrayLike, input: npt.ArrayLike, mode: str = "wrench"
+    ) -> npt.NDArray[np.float64]:
+        """The wrench each quad gets, float64[4 n] (the rate controller's, for ``"rates"``)."""
+    def wrench_from_motors(self, motors: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """float64[4 n] motor thrusts [N] (X mixer order) -> float64[4 n] [f, Mx, My, Mz]."""
+    def motors_from_wrench(
+        self, wrench: npt.ArrayLike, saturate: bool = False
+    ) -> npt.NDArray[np.float64]:
+        """float64[4 n] [f, Mx, My, Mz] -> float64[4 n] motor thrusts [N]; exact, or through the
+        motor limits (``saturate=True``, as the rates path applies them)."""
