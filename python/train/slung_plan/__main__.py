@@ -1,0 +1,7 @@
+"""`python -m slung_plan`: see `slung_plan.cli`."""
+
+import sys
+
+from slung_plan.cli import main
+
+sys.exit(main())

@@ -1,0 +1,230 @@
+"""Minimum-time first lap of a race task with the full model (`slung_plan.model`), by CasADi
+and IPOPT.
+
+Discretisation: K gate-to-gate phases (start → gate 1 → … → gate K), each with its own free
+duration T_k and `intervals` equal intervals; multiple shooting, each interval integrated by
+`rk4_steps` classical RK4 steps with its per-motor thrusts held constant.
+
+Decision variables: T (K) [s], the node states X (M + 1 of 13 + 13 n, the Rust flat layout),
+the motor thrusts U (M of 4 n) [N] in [0, f_max] (the X mixer of `model.mixer_matrix` makes the
+quads' wrenches of them).
+
+Constraints: X_0 = the task's nominal start (at rest, hover formation); continuity
+X_{j+1} = RK4(X_j, U_j, T_k / intervals); every quad's body rates within ±max_body_rate at
+every node; the payload inside the arena box at every node; at the end of phase k the payload
+on gate k's plane, inside its opening shrunk by `margin` on each side, moving forward through
+it. Options: `cables` (every link tension ≥ 0) and `max_tension` (every tension ≤ N), both at
+every interval's start node with its thrusts. Objective: Σ T_k, plus `smoothing` times the
+summed squared changes of the motor thrusts between intervals over f_max² (0 by default).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from slung_plan.model import SystemParams, evaluate, link_offset, quad_offset, wrench_from_motors
+from slung_plan.warm_start import Guess
+
+
+@dataclass(frozen=True)
+class Gate:
+    """A gate's opening: centre [m, world], axes (3×3, columns x = passing direction, y, z, world
+    unit vectors) and half sizes along y and z [m]."""
+
+    centre: np.ndarray
+    axes: np.ndarray
+    half: np.ndarray
+
+
+def gates_of(track: dict) -> list[Gate]:
+    """The gates of a `slung.Dynamics(...).track` dict, in passing order."""
+    return [
+        Gate(np.array(g["centre"]), np.array(g["axes"]).T, np.array(g["half_size"]))
+        for g in track["gates"]
+    ]
+
+
+@dataclass
+class Options:
+    """Discretisation, constraint and IPOPT settings of a solve."""
+
+    intervals: int = 10  # per gate-to-gate phase
+    rk4_steps: int = 4  # per interval
+    margin: float = 0.0  # opening shrunk on each side [m]
+    cables: bool = False  # link tensions ≥ 0
+    max_tension: float | None = None  # link tensions ≤ this [N]
+    smoothing: float = 0.0  # weight of squared motor-thrust changes / f_max²
+    min_phase: float = 0.05  # shortest phase [s]
+    max_iter: int = 1000
+    tol: float = 1e-6
+    print_level: int = 0
+    ipopt: dict = field(default_factory=dict)  # extra IPOPT options
+
+
+def rk4_function(p: SystemParams, steps: int) -> ca.Function:
+    """`F(x, motors, dt) -> x_next`: `steps` RK4 steps of dt / steps with the motors held."""
+    x = ca.SX.sym("x", p.state_dim)
+    t = ca.SX.sym("motors", 4 * p.n)
+    dt = ca.SX.sym("dt")
+    w = wrench_from_motors(p, t)
+
+    def f(y: Any) -> Any:
+        return evaluate(p, y, w)[0]
+
+    h = dt / steps
+    y = x
+    for _ in range(steps):
+        k1 = f(y)
+        k2 = f(y + 0.5 * h * k1)
+        k3 = f(y + 0.5 * h * k2)
+        k4 = f(y + h * k3)
+        y = y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return ca.Function("rk4", [x, t, dt], [y], ["x", "motors", "dt"], ["x_next"])
+
+
+def tension_function(p: SystemParams) -> ca.Function:
+    """`G(x, motors) -> (tension[n] [N], payload acceleration[3] [m/s², world])`."""
+    x = ca.SX.sym("x", p.state_dim)
+    t = ca.SX.sym("motors", 4 * p.n)
+    xdot, tension = evaluate(p, x, wrench_from_motors(p, t))
+    return ca.Function("tension", [x, t], [tension, xdot[3:6]])
+
+
+@dataclass
+class Problem:
+    """The NLP and its bounds; `unpack(w)` splits a solution vector into (T, X, U)."""
+
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    shape: tuple[int, int, int, int]  # K, M, nx, nu
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        k, m, nx, nu = self.shape
+        w = np.asarray(w).ravel()
+        t = w[:k]
+        x = w[k : k + (m + 1) * nx].reshape(m + 1, nx)
+        u = w[k + (m + 1) * nx :].reshape(m, nu)
+        return t, x, u
+
+    def pack(self, guess: Guess) -> np.ndarray:
+        return np.concatenate([guess.durations, guess.states.ravel(), guess.motors.ravel()])
+
+
+def _state_bounds(p: SystemParams, track: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Per-node state bounds: payload position in the arena, quad body rates, the rest free."""
+    lo, hi = np.full(p.state_dim, -np.inf), np.full(p.state_dim, np.inf)
+    lo[0:3], hi[0:3] = track["arena_min"], track["arena_max"]
+    for i in range(p.n):
+        qo = quad_offset(p.n, i)
+        lo[qo + 4 : qo + 7], hi[qo + 4 : qo + 7] = -p.max_body_rate, p.max_body_rate
+    return lo, hi
+
+
+def _gate_rows(gate: Gate, x_end: Any, margin: float) -> tuple[list, list, list]:
+    """Gate constraints at a phase's end node: on the plane, inside the opening, moving forward."""
+    local = ca.mtimes(ca.DM(gate.axes.T), x_end[0:3] - ca.DM(gate.centre))
+    forward = ca.dot(ca.DM(gate.axes[:, 0]), x_end[3:6])
+    half = gate.half - margin
+    g = [local[0], local[1], local[2], forward]
+    return g, [0.0, -half[0], -half[1], 0.0], [0.0, half[0], half[1], np.inf]
+
+
+def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Problem:
+    """The minimum-time first-lap NLP (see the module's docstring)."""
+    gates = gates_of(track)
+    if opt.margin >= min(float(g.half.min()) for g in gates):
+        raise ValueError(f"margin {opt.margin} m closes the smallest opening")
+    k, n_i = len(gates), opt.intervals
+    m, nx, nu = k * n_i, p.state_dim, 4 * p.n
+    T = ca.MX.sym("T", k)
+    X = ca.MX.sym("X", nx, m + 1)
+    U = ca.MX.sym("U", nu, m)
+    dt = ca.horzcat(*[ca.repmat(T[j] / n_i, 1, n_i) for j in range(k)])
+    rk4 = rk4_function(p, opt.rk4_steps).map(m)
+    g, lbg, ubg = [ca.vec(rk4(X[:, :-1], U, dt) - X[:, 1:])], [np.zeros(m * nx)], [np.zeros(m * nx)]
+    for j, gate in enumerate(gates):
+        rows, lo, hi = _gate_rows(gate, X[:, (j + 1) * n_i], opt.margin)
+        g.append(ca.vertcat(*rows))
+        lbg.append(lo)
+        ubg.append(hi)
+    if opt.cables or opt.max_tension is not None:
+        tension, _ = tension_function(p).map(m)(X[:, :-1], U)
+        g.append(ca.vec(tension))
+        lbg.append(np.full(m * p.n, 0.0 if opt.cables else -np.inf))
+        ubg.append(np.full(m * p.n, np.inf if opt.max_tension is None else opt.max_tension))
+    f = ca.sum1(T)
+    if opt.smoothing > 0.0:
+        f = f + opt.smoothing * ca.sumsqr(ca.diff(U, 1, 1)) / p.max_motor_thrust**2
+    w = ca.vertcat(T, ca.vec(X), ca.vec(U))
+    xlo, xhi = _state_bounds(p, track)
+    lbx = np.concatenate([np.full(k, opt.min_phase), np.tile(xlo, m + 1), np.zeros(m * nu)])
+    ubx = np.concatenate([np.full(k, 60.0), np.tile(xhi, m + 1), np.full(m * nu, p.max_motor_thrust)])
+    lbx[k : k + nx] = ubx[k : k + nx] = start
+    nlp = {"x": w, "f": f, "g": ca.vertcat(*g)}
+    return Problem(nlp, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), (k, m, nx, nu))
+
+
+@dataclass
+class Solution:
+    """A solve's outcome: IPOPT's status and counts, and the planned lap."""
+
+    status: str
+    success: bool
+    iterations: int
+    wall_time_s: float
+    max_violation: float  # largest violation of constraints and bounds
+    durations: np.ndarray  # (K,) [s]
+    states: np.ndarray  # (M + 1, nx)
+    motors: np.ndarray  # (M, 4 n) [N]
+
+    @property
+    def lap_time_s(self) -> float:
+        return float(self.durations.sum())
+
+
+def violation(prob: Problem, w: np.ndarray, g: np.ndarray) -> float:
+    """Largest violation of the constraint and variable bounds at (w, g)."""
+    parts = [prob.lbg - g, g - prob.ubg, prob.lbx - w, w - prob.ubx]
+    return float(max(0.0, *(np.max(np.nan_to_num(v, nan=np.inf, neginf=0.0)) for v in parts)))
+
+
+def solve(prob: Problem, guess: Guess, opt: Options) -> Solution:
+    """Runs IPOPT (MUMPS, exact Hessian) on `prob` from `guess`."""
+    ipopt = {"max_iter": opt.max_iter, "tol": opt.tol, "print_level": opt.print_level, **opt.ipopt}
+    solver = ca.nlpsol("plan", "ipopt", prob.nlp, {"ipopt": ipopt, "print_time": False})
+    begin = time.perf_counter()
+    res = solver(x0=prob.pack(guess), lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg, ubg=prob.ubg)
+    wall = time.perf_counter() - begin
+    stats = solver.stats()
+    w = np.array(res["x"]).ravel()
+    t, x, u = prob.unpack(w)
+    return Solution(
+        status=stats["return_status"],
+        success=bool(stats["success"]),
+        iterations=int(stats["iter_count"]),
+        wall_time_s=wall,
+        max_violation=violation(prob, w, np.array(res["g"]).ravel()),
+        durations=t,
+        states=x,
+        motors=u,
+    )
+
+
+def manifold_drift(p: SystemParams, states: np.ndarray) -> dict[str, float]:
+    """Largest departures from the manifolds over the nodes: quaternion norms, link direction
+    norms (the link-length drift over l_i), q_i · omega_i [rad/s]."""
+    quat, link, ortho = [np.abs(np.linalg.norm(states[:, 6:10], axis=1) - 1)], [], []
+    for i in range(p.n):
+        lo, qo = link_offset(i), quad_offset(p.n, i)
+        quat.append(np.abs(np.linalg.norm(states[:, qo : qo + 4], axis=1) - 1))
+        link.append(np.abs(np.linalg.norm(states[:, lo : lo + 3], axis=1) - 1))
+        ortho.append(np.abs(np.sum(states[:, lo : lo + 3] * states[:, lo + 3 : lo + 6], axis=1)))
+    return {k: float(np.max(v)) for k, v in (("quaternion", quat), ("link", link), ("q_dot_omega", ortho))}
