@@ -223,3 +223,46 @@ def test_bad_inputs_raise_value_error() -> None:
         slung.Dynamics.from_system(NEGATIVE_MASS)
     with pytest.raises(TypeError):
         dyn.derivative("not numbers", u)
+
+
+def test_planner_rk4_interval_matches_rust_integration() -> None:
+    """One shooting interval of slung_plan.ocp (RK4 steps on the CasADi model, motor input)
+    against the same RK4 steps on the Rust derivative, n = 3 with attachments."""
+    from slung_plan import ocp
+
+    rng = np.random.default_rng(11)
+    dyn = slung.Dynamics("race3", attachments=rng.uniform(-0.1, 0.1, (3, 3)))
+    p = cm.params_of(dyn)
+    x0 = random_state(p, rng)
+    motors = rng.uniform(0.0, p.max_motor_thrust, 12)
+    steps, dt = 4, 0.02
+    planned = np.array(ocp.rk4_function(p, steps)(x0, motors, dt)).ravel()
+    wrench, x, h = dyn.wrench_from_motors(motors), x0.copy(), dt / steps
+    for _ in range(steps):
+        k1 = dyn.derivative(x, wrench)
+        k2 = dyn.derivative(x + 0.5 * h * k1, wrench)
+        k3 = dyn.derivative(x + 0.5 * h * k2, wrench)
+        k4 = dyn.derivative(x + h * k3, wrench)
+        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    for sl in blocks(p.n):
+        assert block_error(planned, x, sl) <= TOLERANCE
+
+
+def test_planner_problem_at_the_warm_start() -> None:
+    """The first-lap NLP of race3_circle builds, and its functions are finite at a
+    straight-line guess that satisfies the start and motor bounds."""
+    from slung_plan import ocp, warm_start
+
+    dyn = slung.Dynamics("race3_circle")
+    p, start = cm.params_of(dyn), np.array(dyn.nominal_start)
+    opt = ocp.Options(intervals=2, rk4_steps=1, cables=True, max_tension=30.0)
+    prob = ocp.build(p, dyn.track, start, opt)
+    guess = warm_start.straight_lines(p, start, ocp.gates_of(dyn.track), opt.intervals, 4.0)
+    w = prob.pack(guess)
+    k, m, nx, nu = prob.shape
+    assert (k, m, nx, nu) == (6, 12, 52, 12) and w.size == prob.lbx.size
+    assert np.all(w >= prob.lbx) and np.all(w <= prob.ubx)
+    g = np.array(ca.Function("g", [prob.nlp["x"]], [prob.nlp["g"]])(w)).ravel()
+    assert g.size == prob.lbg.size and np.all(np.isfinite(g))
+    t, x, u = prob.unpack(w)
+    np.testing.assert_array_equal(x[0], start)

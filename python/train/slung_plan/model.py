@@ -138,6 +138,16 @@ def rotation(q: Any) -> Any:
     )
 
 
+def thrust_axis(q: Any) -> Any:
+    """The body z axis in the world of a quaternion [w, x, y, z]: q ⊗ e3 ⊗ q*, which for a
+    unit q is the third column of `rotation(q)`. Written as the rotation of a vector, so that
+    off the unit sphere (inside an RK4 step) it scales with |q|² exactly as the Rust model's
+    `q * DVec3::Z` does."""
+    w, b = q[0], q[1:4]
+    e3 = ca.DM([0.0, 0.0, 1.0])
+    return (w * w - ca.dot(b, b)) * e3 + 2.0 * b[2] * b + 2.0 * w * ca.cross(b, e3)
+
+
 def quaternion_rate(q: Any, omega: Any) -> Any:
     """qdot = ½ q ⊗ [0, Omega] for body rates Omega [rad/s, body]."""
     w, v = q[0], q[1:4]
@@ -193,7 +203,7 @@ def _link_terms(p: SystemParams, x: Any, wrench: Any, r0: Any, w0: Any) -> _Link
         lo, qo = link_offset(i), quad_offset(p.n, i)
         terms.q.append(x[lo : lo + 3])
         terms.omega.append(x[lo + 3 : lo + 6])
-        terms.u.append(wrench[4 * i] * rotation(x[qo : qo + 4])[:, 2])
+        terms.u.append(wrench[4 * i] * thrust_axis(x[qo : qo + 4]))
         w0hat = hat(w0)
         terms.centripetal.append(ca.mtimes([r0, w0hat, w0hat, ca.DM(qp.attachment)]))
     return terms
@@ -300,5 +310,6 @@ __all__: Sequence[str] = (
     "quad_positions",
     "quaternion_rate",
     "rotation",
+    "thrust_axis",
     "wrench_from_motors",
 )
