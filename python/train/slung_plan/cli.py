@@ -45,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--pointmass", default=None, metavar="JSON", help="point-mass result to warm-start from")
     p.add_argument("--no-pointmass", action="store_true", help="warm-start from straight lines instead")
     p.add_argument("--speed", type=float, default=5.0, help="straight-line guess speed [m/s]")
+    p.add_argument("--jit", action="store_true", help="compile the NLP to C with gcc (much faster iterations)")
+    p.add_argument("--no-expand", action="store_true", help="keep the MX graph (with --jit: far smaller C code)")
     p.add_argument("--print-level", type=int, default=5, help="IPOPT's print level")
     p.add_argument("--json", default=None, metavar="OUT", help="write the result (with every node) here")
     return p
@@ -58,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     p, start = params_of(dyn), np.array(dyn.nominal_start)
     opt = ocp.Options(intervals=args.intervals, rk4_steps=args.rk4_steps, margin=args.margin,
                       cables=args.cables, max_tension=args.max_tension, smoothing=args.smoothing,
-                      max_iter=args.max_iter, print_level=args.print_level)
+                      max_iter=args.max_iter, print_level=args.print_level, jit=args.jit,
+                      expand=not args.no_expand)
     if args.no_pointmass:
         guess = warm_start.straight_lines(p, start, ocp.gates_of(dyn.track), args.intervals, args.speed)
     else:

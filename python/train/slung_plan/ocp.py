@@ -63,6 +63,9 @@ class Options:
     max_iter: int = 1000
     tol: float = 1e-6
     print_level: int = 0
+    expand: bool = True  # evaluate the NLP as one SX graph (faster than the MX map)
+    jit: bool = False  # compile the NLP's functions to C with the system's `gcc` first
+    print_time: bool = False  # CasADi's per-function timings
     ipopt: dict = field(default_factory=dict)  # extra IPOPT options
 
 
@@ -179,7 +182,8 @@ class Solution:
     status: str
     success: bool
     iterations: int
-    wall_time_s: float
+    wall_time_s: float  # setup and iterations [s]
+    setup_time_s: float  # of which the solver's setup (derivatives, C compilation) [s]
     max_violation: float  # largest violation of constraints and bounds
     durations: np.ndarray  # (K,) [s]
     states: np.ndarray  # (M + 1, nx)
@@ -197,10 +201,15 @@ def violation(prob: Problem, w: np.ndarray, g: np.ndarray) -> float:
 
 
 def solve(prob: Problem, guess: Guess, opt: Options) -> Solution:
-    """Runs IPOPT (MUMPS, exact Hessian) on `prob` from `guess`."""
+    """Runs IPOPT (MUMPS, exact Hessian) on `prob` from `guess`. The wall time counts the
+    solver's setup (derivatives, and the C compilation with `jit`) and the iterations."""
     ipopt = {"max_iter": opt.max_iter, "tol": opt.tol, "print_level": opt.print_level, **opt.ipopt}
-    solver = ca.nlpsol("plan", "ipopt", prob.nlp, {"ipopt": ipopt, "print_time": False})
+    settings = {"ipopt": ipopt, "print_time": opt.print_time, "expand": opt.expand}
+    if opt.jit:
+        settings.update(jit=True, compiler="shell", jit_options={"flags": ["-O1"], "compiler": "gcc"})
     begin = time.perf_counter()
+    solver = ca.nlpsol("plan", "ipopt", prob.nlp, settings)
+    setup = time.perf_counter() - begin
     res = solver(x0=prob.pack(guess), lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg, ubg=prob.ubg)
     wall = time.perf_counter() - begin
     stats = solver.stats()
@@ -211,6 +220,7 @@ def solve(prob: Problem, guess: Guess, opt: Options) -> Solution:
         success=bool(stats["success"]),
         iterations=int(stats["iter_count"]),
         wall_time_s=wall,
+        setup_time_s=setup,
         max_violation=violation(prob, w, np.array(res["g"]).ravel()),
         durations=t,
         states=x,

@@ -75,6 +75,7 @@ def summary(dynamics: Any, p: SystemParams, sol: Solution, opt: Options) -> dict
             "iterations": sol.iterations,
             "max_violation": sol.max_violation,
             "wall_time_s": sol.wall_time_s,
+            "setup_time_s": sol.setup_time_s,
         },
         "link_tension_n": {"min": float(tension.min()), "max": float(tension.max())},
         "payload_acceleration_max_mps2": float(np.linalg.norm(acc, axis=1).max()),
