@@ -226,9 +226,10 @@ def test_bad_inputs_raise_value_error() -> None:
 
 
 def test_planner_rk4_interval_matches_rust_integration() -> None:
-    """One shooting interval of slung_plan.ocp (RK4 steps on the CasADi model, motor input)
-    against the same RK4 steps on the Rust derivative, n = 3 with attachments."""
+    """One shooting interval of slung_plan.ocp (projected RK4 steps on the CasADi model, motor
+    input) against the same steps on the Rust derivative, n = 3 with attachments."""
     from slung_plan import ocp
+    from slung_plan.report import project_state
 
     rng = np.random.default_rng(11)
     dyn = slung.Dynamics("race3", attachments=rng.uniform(-0.1, 0.1, (3, 3)))
@@ -243,7 +244,7 @@ def test_planner_rk4_interval_matches_rust_integration() -> None:
         k2 = dyn.derivative(x + 0.5 * h * k1, wrench)
         k3 = dyn.derivative(x + 0.5 * h * k2, wrench)
         k4 = dyn.derivative(x + h * k3, wrench)
-        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = project_state(p, x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
     for sl in blocks(p.n):
         assert block_error(planned, x, sl) <= TOLERANCE
 

@@ -275,6 +275,25 @@ def evaluate(p: SystemParams, x: Any, wrench: Any) -> tuple[Any, Any]:
     return ca.vertcat(*payload_rates, *link_rates, *quad_rates), ca.vertcat(*tensions)
 
 
+def project(p: SystemParams, x: Any) -> Any:
+    """The state put back on its manifolds as the Rust integrator does after every step
+    (`slung_dynamics::project`): unit quaternions, unit link directions, omega_i made
+    perpendicular to q_i (after q_i's normalisation)."""
+    parts = [x[0:6], _normalized(x[6:10]), x[10:13]]
+    links, quads = [], []
+    for i in range(p.n):
+        lo, qo = link_offset(i), quad_offset(p.n, i)
+        q = _normalized(x[lo : lo + 3])
+        w = x[lo + 3 : lo + 6]
+        links += [q, w - ca.dot(q, w) * q]
+        quads += [_normalized(x[qo : qo + 4]), x[qo + 4 : qo + 7]]
+    return ca.vertcat(*parts, *links, *quads)
+
+
+def _normalized(v: Any) -> Any:
+    return v / ca.sqrt(ca.sumsqr(v))
+
+
 def model_function(p: SystemParams, name: str = "slung") -> ca.Function:
     """`f(x[13+13n], wrench[4n]) -> (xdot[13+13n], tension[n])` as an SX CasADi Function."""
     x = ca.SX.sym("x", p.state_dim)
@@ -306,6 +325,7 @@ __all__: Sequence[str] = (
     "model_function",
     "motor_model_function",
     "params_of",
+    "project",
     "quad_offset",
     "quad_positions",
     "quaternion_rate",

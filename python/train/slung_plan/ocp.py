@@ -3,7 +3,9 @@ and IPOPT.
 
 Discretisation: K gate-to-gate phases (start → gate 1 → … → gate K), each with its own free
 duration T_k and `intervals` equal intervals; multiple shooting, each interval integrated by
-`rk4_steps` classical RK4 steps with its per-motor thrusts held constant.
+`rk4_steps` classical RK4 steps with its per-motor thrusts held constant, each step followed by
+the projection onto the state's manifolds, exactly as the Rust integrator steps (so the nodes
+keep unit quaternions and link directions, and `slung sim` replays an interval).
 
 Decision variables: T (K) [s], the node states X (M + 1 of 13 + 13 n, the Rust flat layout),
 the motor thrusts U (M of 4 n) [N] in [0, f_max] (the X mixer of `model.mixer_matrix` makes the
@@ -27,7 +29,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from slung_plan.model import SystemParams, evaluate, link_offset, quad_offset, wrench_from_motors
+from slung_plan.model import SystemParams, evaluate, link_offset, project, quad_offset, wrench_from_motors
 from slung_plan.warm_start import Guess
 
 
@@ -70,7 +72,9 @@ class Options:
 
 
 def rk4_function(p: SystemParams, steps: int) -> ca.Function:
-    """`F(x, motors, dt) -> x_next`: `steps` RK4 steps of dt / steps with the motors held."""
+    """`F(x, motors, dt) -> x_next`: `steps` RK4 steps of dt / steps with the motors held,
+    each followed by the projection onto the manifolds: the Rust integrator's
+    `Integrator::Rk4.step` (`slung sim` with `dt / steps` replays an interval)."""
     x = ca.SX.sym("x", p.state_dim)
     t = ca.SX.sym("motors", 4 * p.n)
     dt = ca.SX.sym("dt")
@@ -86,7 +90,7 @@ def rk4_function(p: SystemParams, steps: int) -> ca.Function:
         k2 = f(y + 0.5 * h * k1)
         k3 = f(y + 0.5 * h * k2)
         k4 = f(y + h * k3)
-        y = y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        y = project(p, y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
     return ca.Function("rk4", [x, t, dt], [y], ["x", "motors", "dt"], ["x_next"])
 
 

@@ -42,10 +42,25 @@ def tensions_and_accelerations(p: SystemParams, sol: Solution) -> tuple[np.ndarr
     return np.array(tension).T, np.array(acc).T
 
 
+def project_state(p: SystemParams, x: np.ndarray) -> np.ndarray:
+    """`slung_dynamics::project` in numpy: unit quaternions and link directions, omega_i ⟂ q_i."""
+    x = x.copy()
+    x[6:10] /= np.linalg.norm(x[6:10])
+    for i in range(p.n):
+        lo, qo = link_offset(i), quad_offset(p.n, i)
+        x[lo : lo + 3] /= np.linalg.norm(x[lo : lo + 3])
+        q = x[lo : lo + 3]
+        x[lo + 3 : lo + 6] -= np.dot(q, x[lo + 3 : lo + 6]) * q
+        x[qo : qo + 4] /= np.linalg.norm(x[qo : qo + 4])
+    return x
+
+
 def rust_replay_defect(dynamics: Any, sol: Solution, opt: Options, refine: int = 4) -> float:
     """Largest |X_{j+1} - Φ(X_j)| over the intervals, Φ integrating the Rust model
-    (`slung.Dynamics.derivative`, wrench input from `wrench_from_motors`) with `refine` times
-    the planner's RK4 steps: how far the plan is from a trajectory of the Rust equations."""
+    (`slung.Dynamics.derivative`, wrench input from `wrench_from_motors`) by projected RK4
+    steps, `refine` times as many as the planner's: how far the plan is from a trajectory of
+    the Rust equations (the planner's own discretisation error included)."""
+    p = SystemParams.from_dict(dynamics.params)
     times = node_times(sol.durations, opt.intervals)
     worst = 0.0
     for j, motors in enumerate(sol.motors):
@@ -58,7 +73,7 @@ def rust_replay_defect(dynamics: Any, sol: Solution, opt: Options, refine: int =
             k2 = dynamics.derivative(x + 0.5 * h * k1, wrench)
             k3 = dynamics.derivative(x + 0.5 * h * k2, wrench)
             k4 = dynamics.derivative(x + h * k3, wrench)
-            x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x = project_state(p, x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
         worst = max(worst, float(np.max(np.abs(x - sol.states[j + 1]))))
     return worst
 
