@@ -46,7 +46,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-pointmass", action="store_true", help="warm-start from straight lines instead")
     p.add_argument("--speed", type=float, default=5.0, help="straight-line guess speed [m/s]")
     p.add_argument("--jit", action="store_true", help="compile the NLP to C with gcc (much faster iterations)")
-    p.add_argument("--no-expand", action="store_true", help="keep the MX graph (with --jit: far smaller C code)")
+    p.add_argument("--expand", action="store_true",
+                   help="expand the NLP to one SX graph: about 2× faster iterations for n = 1, but memory grows "
+                        "fast with n (race3 at 16 intervals per phase took > 18 GB)")
     p.add_argument("--print-level", type=int, default=5, help="IPOPT's print level")
     p.add_argument("--json", default=None, metavar="OUT", help="write the result (with every node) here")
     return p
@@ -61,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     opt = ocp.Options(intervals=args.intervals, rk4_steps=args.rk4_steps, margin=args.margin,
                       cables=args.cables, max_tension=args.max_tension, smoothing=args.smoothing,
                       max_iter=args.max_iter, print_level=args.print_level, jit=args.jit,
-                      expand=not args.no_expand)
+                      expand=args.expand)
     if args.no_pointmass:
         guess = warm_start.straight_lines(p, start, ocp.gates_of(dyn.track), args.intervals, args.speed)
     else:

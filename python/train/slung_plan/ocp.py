@@ -65,7 +65,7 @@ class Options:
     max_iter: int = 1000
     tol: float = 1e-6
     print_level: int = 0
-    expand: bool = True  # evaluate the NLP as one SX graph (faster than the MX map)
+    expand: bool = False  # one SX graph: ~2× faster for n = 1, but race3's needed > 18 GB
     jit: bool = False  # compile the NLP's functions to C with the system's `gcc` first
     print_time: bool = False  # CasADi's per-function timings
     ipopt: dict = field(default_factory=dict)  # extra IPOPT options
