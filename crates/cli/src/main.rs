@@ -1,4 +1,4 @@
-//! The `slung` command line: `sim`, `eval`, `bench`, `train`, `policy-run`.
+//! The `slung` command line: `sim`, `eval`, `bench`, `train`, `plan`, `policy-run`.
 
 /// `println!` that never panics: a closed stdout (`slung eval … | head -1`) ends the printing,
 /// not the run, so what `--json` and `--report` write is still written and the exit status is
@@ -12,8 +12,10 @@ macro_rules! outln {
 
 mod bench;
 mod eval;
+mod plan;
 mod policy_run;
 mod progress;
+mod python_tool;
 mod sim;
 mod train;
 
@@ -43,6 +45,9 @@ enum Command {
     /// Train a policy with rsl-rl PPO, or run a whole recipe with `--recipe NAME` (drives
     /// python/train; installs its venv on first use).
     Train(train::TrainArgs),
+    /// The fastest lap of a race task's system: time-optimal planning on the full model
+    /// (drives python/train/slung_plan; installs its venv on first use).
+    Plan(plan::PlanArgs),
     /// Run a policy on observations from a .npy file and write its actions as .npy.
     PolicyRun(policy_run::PolicyRunArgs),
 }
@@ -57,6 +62,7 @@ fn main() -> std::process::ExitCode {
         }
         Command::Bench(b) => bench::run(b, cli.quiet),
         Command::Train(a) => train::run(a, cli.quiet),
+        Command::Plan(a) => plan::run(a),
         Command::PolicyRun(a) => policy_run::run(a),
     };
     match result {

@@ -6,10 +6,7 @@
 //! the export, resumable by running the same command again. `slung --quiet train ARGS…` (or
 //! `slung train --quiet ARGS…`) passes `--quiet` on: the training prints only its summary JSON.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 
 /// Arguments of `slung train`: passed through to `python -m slung_train.train`.
 #[derive(Debug, clap::Args)]
@@ -18,13 +15,6 @@ pub struct TrainArgs {
     /// or `--recipe hover1 --export policies/hover1.onnx` for a whole recipe.
     #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
     pub args: Vec<String>,
-}
-
-/// The repository root: `$SLUNG_ROOT`, else the source tree this binary was built from.
-fn repo_root() -> PathBuf {
-    std::env::var_os("SLUNG_ROOT")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")))
 }
 
 /// The arguments `python -m slung_train.train` gets: `args`, with `--quiet` first when `quiet`
@@ -45,24 +35,7 @@ pub fn python_args(args: &[String], quiet: bool) -> Result<Vec<String>> {
 /// Runs `slung train`; `quiet` is the global `--quiet`.
 pub fn run(args: TrainArgs, quiet: bool) -> Result<()> {
     let args = python_args(&args.args, quiet)?;
-    let root = repo_root();
-    let script = root.join("scripts/train.sh");
-    if !script.exists() {
-        bail!(
-            "{} not found; set SLUNG_ROOT to the slung checkout",
-            script.display()
-        );
-    }
-    let status = Command::new("bash")
-        .arg(&script)
-        .args(&args)
-        .current_dir(&root)
-        .status()
-        .with_context(|| format!("running {}", script.display()))?;
-    if !status.success() {
-        bail!("training failed ({status})");
-    }
-    Ok(())
+    crate::python_tool::run_script("train.sh", &args, "training")
 }
 
 #[cfg(test)]

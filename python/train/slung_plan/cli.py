@@ -1,10 +1,14 @@
-"""`python -m slung_plan TASK`: the full model's minimum-time first lap of a race task.
+"""`python -m slung_plan --task TASK` (`slung plan --task TASK`): the full model's minimum-time
+first lap of a race task.
 
-    python -m slung_plan race1_circle --pointmass pm.json --intervals 8 --json out.json
+    slung plan --task race1_circle --no-pointmass --intervals 8 --json out.json
+    slung plan --task race3 --cables --max-tension 100 --pointmass pm.json --json out.json
 
 The warm start is a point-mass lap: `--pointmass FILE` (a `python -m slung_train.pointmass
 --json` result with a first lap), else one is solved here (needs torch), else (`--no-pointmass`)
-straight lines through the gate centres. Exit code 0 only when IPOPT reports success.
+straight lines through the gate centres. Exit code 0 only when IPOPT reports success; a solve
+that did not converge says so (its status, on stderr too) and reports no lap time
+(`lap_time_s` null; the unconverged iterate's in `unconverged_lap_time_s`).
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ def _pointmass_lap(task: str, path: str | None, margin: float) -> dict:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m slung_plan", description=__doc__.split("\n\n")[0])
-    p.add_argument("task", help="race task: built-in name or task TOML path")
+    p.add_argument("--task", required=True, help="race task: built-in name or task TOML path")
     p.add_argument("--intervals", type=int, default=10, help="shooting intervals per gate-to-gate phase")
     p.add_argument("--rk4-steps", type=int, default=4, help="RK4 steps per interval")
     p.add_argument("--margin", type=float, default=0.0, help="shrink every opening by M [m] per side")
@@ -73,6 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     sol = ocp.solve(prob, guess, opt)
     out = {"task": args.task, "model": "full", "lap": "first", "options": vars(args)}
     out.update(report.summary(dyn, p, sol, opt))
+    if not sol.success:
+        out["unconverged_lap_time_s"], out["lap_time_s"] = out["lap_time_s"], None
+        print(f"slung plan: IPOPT did not converge ({sol.status}); no lap time", file=sys.stderr)
     print(json.dumps({k: v for k, v in out.items() if k != "options"}, indent=1))
     if args.json:
         out["nodes"] = report.nodes(dyn, p, sol, opt)

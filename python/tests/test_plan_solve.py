@@ -1,0 +1,97 @@
+"""`slung plan` end to end on a short problem (race1 on the circle track, 4 intervals per
+phase of 8 RK4 steps, straight-line warm start; a few seconds): IPOPT converges; every planned interval is a
+`slung sim` scenario that, integrated by the Rust model at a 0.1 ms step, ends on the next node
+within 1 mm (positions) and 1 mrad (directions, attitudes); a solve cut short says so (its
+status, exit code ≠ 0, no lap time); `--cables` keeps every link tension ≥ 0 at the nodes.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO, SLUNG_MISSING, slung_bin
+
+pytest.importorskip("casadi", reason="casadi is not installed (python/requirements.txt)")
+pytest.importorskip("slung", reason=SLUNG_MISSING)
+
+SHORT = ["--task", "race1_circle", "--no-pointmass", "--intervals", "4", "--rk4-steps", "8", "--print-level", "0"]
+
+
+def plan(tmp_path: Path, *extra: str) -> tuple[subprocess.CompletedProcess[str], dict]:
+    out = tmp_path / "plan.json"
+    done = subprocess.run([sys.executable, "-m", "slung_plan", *SHORT, *extra, "--json", str(out)],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
+    return done, json.loads(out.read_text())
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    done, result = plan(tmp_path_factory.mktemp("plan"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    return result
+
+
+def test_a_short_solve_converges_to_a_lap(solved: dict) -> None:
+    s = solved["solver"]
+    assert s["success"] and s["status"] == "Solve_Succeeded", s
+    assert s["max_violation"] < 1e-6
+    # Six gates on a 5 m circle: a lap of a few seconds, the phase times summing to it.
+    assert 1.5 < solved["lap_time_s"] < 5.0
+    assert abs(sum(solved["phase_times_s"]) - solved["lap_time_s"]) < 1e-9
+    nodes = solved["nodes"]
+    assert abs(nodes[-1]["t"] - solved["lap_time_s"]) < 1e-9
+    assert all(n["dt"] > 0 for n in nodes[:-1]) and "input" not in nodes[-1]
+    motors = np.array([n["motors"] for n in nodes[:-1]])
+    assert motors.min() >= -1e-9 and motors.max() <= 8.299 + 1e-9
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.arccos(np.clip(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0)))
+
+
+def _quat_angle(a: np.ndarray, b: np.ndarray) -> float:
+    return float(2.0 * np.arccos(np.clip(abs(np.dot(a, b)), -1.0, 1.0)))
+
+
+def test_every_interval_replays_in_slung_sim(solved: dict, tmp_path: Path) -> None:
+    binary = slung_bin()
+    if not binary.is_file():
+        pytest.skip(f"no `slung` binary at {binary} (cargo build --release -p slung-cli, or set SLUNG_BIN)")
+    nodes = solved["nodes"]
+    worst_pos, worst_ang = 0.0, 0.0
+    for j in range(len(nodes) - 1):
+        sc = {"system": {"preset": "race1"}, "state": nodes[j]["state"], "input": nodes[j]["input"],
+              "duration": nodes[j]["dt"], "dt": 1e-4, "integrator": "rk4"}
+        path = tmp_path / f"i{j}.json"
+        path.write_text(json.dumps(sc))
+        done = subprocess.run([str(binary), "sim", str(path)], capture_output=True, text=True, check=True)
+        got, want = json.loads(done.stdout)["state"], nodes[j + 1]["state"]
+        worst_pos = max(worst_pos, float(np.abs(np.subtract(got["payload"]["position"],
+                                                            want["payload"]["position"])).max()))
+        angles = [_quat_angle(np.array(got["payload"]["attitude"]), np.array(want["payload"]["attitude"]))]
+        for gl, wl in zip(got["links"], want["links"]):
+            angles.append(_angle(np.array(gl["direction"]), np.array(wl["direction"])))
+        for gq, wq in zip(got["quads"], want["quads"]):
+            angles.append(_quat_angle(np.array(gq["attitude"]), np.array(wq["attitude"])))
+        worst_ang = max(worst_ang, max(angles))
+    assert worst_pos < 1e-3, f"payload position off by {worst_pos} m"
+    assert worst_ang < 1e-3, f"a direction or attitude off by {worst_ang} rad"
+
+
+def test_a_solve_cut_short_says_so(tmp_path: Path) -> None:
+    done, result = plan(tmp_path, "--max-iter", "3")
+    assert done.returncode != 0
+    assert not result["solver"]["success"] and result["solver"]["status"] != "Solve_Succeeded"
+    assert result["lap_time_s"] is None and result["unconverged_lap_time_s"] > 0
+    assert "did not converge" in done.stderr
+
+
+def test_cables_keep_every_tension_non_negative(tmp_path: Path) -> None:
+    done, result = plan(tmp_path, "--cables")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert result["link_tension_n"]["min"] >= -1e-6
