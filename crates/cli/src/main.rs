@@ -74,6 +74,14 @@ fn main() -> std::process::ExitCode {
     }
 }
 
+/// The repository root (the checkout's scripts, built-in task files and bounds):
+/// `$SLUNG_ROOT`, else the source tree this binary was built from.
+pub(crate) fn repo_root() -> std::path::PathBuf {
+    std::env::var_os("SLUNG_ROOT")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")))
+}
+
 /// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename), so a
 /// failed run never leaves a half-written file.
 pub(crate) fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {

@@ -52,7 +52,8 @@ fn f(v: &Value, path: &[&str]) -> f64 {
 
 /// race1 flies on a taut link (seed's single quad, 0.3 m): tensions are positive and of the
 /// order of the payload's weight, the link never pushes, the payload's acceleration is a few
-/// g; every passage clears the frame and the per-gate figures cover the seven gates.
+/// g; every passage clears the frame and the per-gate figures cover the seven gates; its
+/// first-lap median is read against the full-model bound beside the built-in task.
 #[test]
 fn race1_reports_a_taut_link_and_its_gate_margins() {
     let dir = tempfile::tempdir().unwrap();
@@ -92,6 +93,12 @@ fn race1_reports_a_taut_link_and_its_gate_margins() {
     }
     let index = std::fs::read_to_string(report.join("index.html")).unwrap();
     assert!(index.contains("gate_margins.png"));
+    // The built-in's bound file beside its task: the median read against it.
+    let b = &v["bound"];
+    assert_eq!(b["file"], "crates/tasks/configs/race1.bound.json");
+    let ratio = f(&v, &["first_lap_s", "median"]) / f(b, &["first_lap_s"]);
+    assert!((f(b, &["first_lap_ratio"]) - ratio).abs() < 1e-12);
+    assert!(ratio > 1.0, "a policy slower than the planned lap: {ratio}");
 }
 
 /// hover3 reports the tension figures too (its links push in some steps: rigid links allow it).

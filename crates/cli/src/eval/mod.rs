@@ -6,6 +6,7 @@
 //! episodes into each kind's table and JSON summary (the JSON shapes are a contract);
 //! [`report`] records the flights and writes the figures, CSVs and the 3D replay.
 
+mod bound;
 mod hover;
 mod physics;
 mod race;
@@ -55,6 +56,11 @@ pub struct EvalArgs {
     /// e.g. `--set sim.substeps=8` flies the policy with the physics integrated 4× finer.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Race: a lap-time bound file (`slung plan`'s fastest laps, `docs/plan.md`) to read the
+    /// lap medians against as ratios; default: the built-in task's
+    /// `crates/tasks/configs/<task>.bound.json` when there.
+    #[arg(long, value_name = "FILE")]
+    bound: Option<PathBuf>,
     /// No progress on stderr (set by the global `--quiet`).
     #[arg(skip)]
     pub quiet: bool,

@@ -5,6 +5,7 @@ use serde::Serialize;
 use slung_policy_runtime::Policy;
 use slung_tasks::{ResetMode, Task};
 
+use super::bound::{self, BoundRatios};
 use super::physics::PhysicsSummary;
 use super::report::{GateMargins, LapTimes, ReportInput};
 use super::stats::{min_mean_max, Spread};
@@ -134,6 +135,8 @@ struct RaceEvalOut {
     gate_margin_m: MarginStats,
     /// The same per gate.
     gate_margin_by_gate_m: Vec<GateMarginStats>,
+    /// The lap medians against the task's lap-time bound, when there is one.
+    bound: Option<BoundRatios>,
     #[serde(flatten)]
     run: RunInfo,
     per_episode: Vec<RaceEpisodeOut>,
@@ -148,6 +151,7 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         .unwrap_or_default();
     let n_quads = task.model().n();
     let n_gates = task.track().map_or(0, |t| t.len());
+    let lap_bound = bound::find(args.bound.as_deref(), &task, &crate::repo_root())?;
     let dt = task.control_dt();
     let max_steps = task.max_episode_steps_for(ResetMode::Eval) as usize;
     let n = args.episodes;
@@ -212,6 +216,8 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
     let first: Vec<f64> = per.iter().filter_map(|e| e.first_lap_s).collect();
     let clean = per.iter().filter(|e| e.laps >= 3 && !e.crashed).count();
     let all_margins: Vec<f64> = margins.iter().flatten().copied().collect();
+    let first_spread = Spread::of(&first);
+    let flying_spread = Spread::of(&flying);
     let out = RaceEvalOut {
         task: name,
         track: track_name,
@@ -228,6 +234,9 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         episode_return: Mean::over(per.iter().map(|e| e.episode_return), n),
         physics: driven.physics,
         gate_margin_m: MarginStats::of(&all_margins),
+        bound: lap_bound
+            .as_ref()
+            .map(|(p, b)| bound::ratios(p, b, first_spread.median, flying_spread.median)),
         gate_margin_by_gate_m: margins
             .iter()
             .enumerate()
@@ -319,6 +328,9 @@ pub(super) fn run(args: &EvalArgs, policy: &Policy, task: Task) -> Result<()> {
         fmt_opt(out.gate_margin_m.min, 3),
         out.gate_margin_m.count
     );
+    if let Some(b) = &out.bound {
+        outln!("{}", b.line());
+    }
     let json = write_summary(args, &out)?;
     let input = driven.recording.as_ref().map(|recording| ReportInput {
         summary_json: &json,
