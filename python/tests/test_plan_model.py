@@ -267,3 +267,52 @@ def test_planner_problem_at_the_warm_start() -> None:
     assert g.size == prob.lbg.size and np.all(np.isfinite(g))
     t, x, u = prob.unpack(w)
     np.testing.assert_array_equal(x[0], start)
+
+
+def _quat_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * _unit(axis)])
+
+
+def test_flying_lap_seam_accepts_the_same_state_only() -> None:
+    """`ocp.periodic_residual` is zero when the last node repeats the first (a quad's
+    quaternion negated is the same rotation: a full revolution repeats the state) and not
+    when a link or a thrust axis is flipped, a quad is yawed, or turned half a revolution."""
+    from slung_plan import ocp
+    from slung_plan.warm_start import quat_mul
+
+    rng = np.random.default_rng(5)
+    for task, attachments in (("race3", None), ("race3", rng.uniform(-0.1, 0.1, (3, 3)))):
+        p = cm.params_of(slung.Dynamics(task, attachments=attachments))
+        assert ocp.payload_decouples(p) == (attachments is None)
+        x0 = random_state(p, rng)
+        x0[0:3] = rng.uniform(-1.0, 1.0, 3)
+
+        def residual(xm: np.ndarray) -> float:
+            return float(np.max(np.abs(np.array(ocp.periodic_residual(p, x0, xm)))))  # noqa: B023
+
+        qo, lo = cm.quad_offset(p.n, 1), cm.link_offset(2)
+        same = x0.copy()
+        same[qo : qo + 4] *= -1.0
+        same[6:10] *= -1.0
+        assert residual(x0) < 1e-12 and residual(same) < 1e-12
+        broken = {}
+        broken["link flipped"] = x0.copy()
+        broken["link flipped"][lo : lo + 3] *= -1.0
+        for what, axis, angle in (("thrust axis flipped", [1.0, 0, 0], np.pi), ("yawed", [0, 0, 1.0], 0.01),
+                                  ("half a revolution", [0.3, 0.5, 1.0], np.pi)):
+            x = x0.copy()
+            x[qo : qo + 4] = quat_mul(x0[qo : qo + 4], _quat_about(np.array(axis), angle))
+            broken[what] = x
+        x = x0.copy()
+        x[cm.quad_offset(p.n, 0) + 4] += 1e-3
+        broken["body rate"] = x
+        if attachments is not None:
+            x = x0.copy()
+            x[6:10] = quat_mul(x0[6:10], _quat_about(np.array([0, 1.0, 0]), 0.01))
+            broken["payload turned"] = x
+        for what, x in broken.items():
+            assert residual(x) > 1e-4, what
+        # The payload's own attitude is free when it decouples (rho_i = 0).
+        x = x0.copy()
+        x[6:10] = quat_mul(x0[6:10], _quat_about(np.array([0, 1.0, 0]), 0.3))
+        assert (residual(x) < 1e-12) == (attachments is None)

@@ -3,6 +3,12 @@ phase of 8 RK4 steps, straight-line warm start; a few seconds): IPOPT converges;
 `slung sim` scenario that, integrated by the Rust model at a 0.1 ms step, ends on the next node
 within 1 mm (positions) and 1 mrad (directions, attitudes); a solve cut short says so (its
 status, exit code ≠ 0, no lap time); `--cables` keeps every link tension ≥ 0 at the nodes.
+
+The flying lap (`--lap flying`) on the same short problem: it converges, its last node repeats
+its first within 1e-6 (payload position and velocity, link directions and rates, thrust axes,
+attitudes as rotations, body rates), its first node is on gate 1 inside the opening moving
+forward, and its intervals replay in `slung sim` as the first lap's do. Bad option
+combinations are refused.
 """
 
 from __future__ import annotations
@@ -58,11 +64,12 @@ def _quat_angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(2.0 * np.arccos(np.clip(abs(np.dot(a, b)), -1.0, 1.0)))
 
 
-def test_every_interval_replays_in_slung_sim(solved: dict, tmp_path: Path) -> None:
+def replay_worst(nodes: list[dict], tmp_path: Path) -> tuple[float, float]:
+    """Largest payload position [m] and direction/attitude [rad] differences between every
+    node and `slung sim` integrating the interval before it at 0.1 ms (skips without the binary)."""
     binary = slung_bin()
     if not binary.is_file():
         pytest.skip(f"no `slung` binary at {binary} (cargo build --release -p slung-cli, or set SLUNG_BIN)")
-    nodes = solved["nodes"]
     worst_pos, worst_ang = 0.0, 0.0
     for j in range(len(nodes) - 1):
         sc = {"system": {"preset": "race1"}, "state": nodes[j]["state"], "input": nodes[j]["input"],
@@ -79,6 +86,11 @@ def test_every_interval_replays_in_slung_sim(solved: dict, tmp_path: Path) -> No
         for gq, wq in zip(got["quads"], want["quads"]):
             angles.append(_quat_angle(np.array(gq["attitude"]), np.array(wq["attitude"])))
         worst_ang = max(worst_ang, max(angles))
+    return worst_pos, worst_ang
+
+
+def test_every_interval_replays_in_slung_sim(solved: dict, tmp_path: Path) -> None:
+    worst_pos, worst_ang = replay_worst(solved["nodes"], tmp_path)
     assert worst_pos < 1e-3, f"payload position off by {worst_pos} m"
     assert worst_ang < 1e-3, f"a direction or attitude off by {worst_ang} rad"
 
@@ -95,3 +107,78 @@ def test_cables_keep_every_tension_non_negative(tmp_path: Path) -> None:
     done, result = plan(tmp_path, "--cables")
     assert done.returncode == 0, done.stderr[-2000:]
     assert result["link_tension_n"]["min"] >= -1e-6
+
+
+@pytest.fixture(scope="module")
+def flying(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    done, result = plan(tmp_path_factory.mktemp("flying"), "--lap", "flying")
+    assert done.returncode == 0, done.stderr[-2000:]
+    return result
+
+
+def _rotation(q: list[float]) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def test_flying_lap_converges_and_repeats_its_first_node(flying: dict, solved: dict) -> None:
+    assert flying["lap"] == "flying" and flying["model"] == "full" and solved["lap"] == "first"
+    s = flying["solver"]
+    assert s["success"] and s["status"] == "Solve_Succeeded" and s["max_violation"] < 1e-6, s
+    assert 1.5 < flying["lap_time_s"] < 5.0
+    first, last = flying["nodes"][0]["state"], flying["nodes"][-1]["state"]
+    for key in ("position", "velocity"):
+        np.testing.assert_allclose(last["payload"][key], first["payload"][key], rtol=0, atol=1e-6)
+    for a, b in zip(first["links"], last["links"]):
+        np.testing.assert_allclose(b["direction"], a["direction"], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(b["angular_velocity"], a["angular_velocity"], rtol=0, atol=1e-6)
+    for a, b in zip(first["quads"], last["quads"]):
+        ra, rb = _rotation(a["attitude"]), _rotation(b["attitude"])
+        np.testing.assert_allclose(rb[:, 2], ra[:, 2], rtol=0, atol=1e-6)  # thrust axis
+        np.testing.assert_allclose(rb, ra, rtol=0, atol=1e-6)  # the whole attitude
+        np.testing.assert_allclose(b["angular_velocity"], a["angular_velocity"], rtol=0, atol=1e-6)
+        assert abs(np.linalg.norm(a["attitude"]) - 1.0) < 1e-6
+
+
+def test_flying_lap_starts_on_gate_one_moving_forward(flying: dict) -> None:
+    import slung
+
+    gate = slung.Dynamics("race1_circle").track["gates"][0]
+    axes = np.array(gate["axes"])  # rows: passing direction x, y, z
+    x0 = flying["nodes"][0]["state"]["payload"]
+    local = axes @ (np.array(x0["position"]) - np.array(gate["centre"]))
+    assert abs(local[0]) < 1e-6 and np.all(np.abs(local[1:]) <= np.array(gate["half_size"]) + 1e-6)
+    assert axes[0] @ np.array(x0["velocity"]) > 0.0
+    assert len(flying["phase_times_s"]) == len(slung.Dynamics("race1_circle").track["gates"])
+
+
+def test_flying_lap_replays_in_slung_sim(flying: dict, tmp_path: Path) -> None:
+    worst_pos, worst_ang = replay_worst(flying["nodes"], tmp_path)
+    assert worst_pos < 1e-3, f"payload position off by {worst_pos} m"
+    assert worst_ang < 1e-3, f"a direction or attitude off by {worst_ang} rad"
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--model", "pointmass", "--cables"], "only with --model full"),
+    (["--max-turn-rate", "11.3"], "only with --model pointmass"),
+    (["--model", "pointmass", "--max-turn-rate", "-1"], "must be finite and > 0"),
+    (["--lap", "second"], "invalid choice"),
+    (["--model", "rigid"], "invalid choice"),
+])
+def test_bad_options_are_refused(extra: list[str], message: str) -> None:
+    done = subprocess.run([sys.executable, "-m", "slung_plan", *SHORT, *extra], cwd=REPO,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode != 0 and message in done.stderr, done.stderr[-2000:]
+
+
+def test_pointmass_file_without_the_lap_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "pm.json"
+    path.write_text(json.dumps({"laps": {"first": {}}}))
+    args = [a for a in SHORT if a != "--no-pointmass"]
+    done = subprocess.run([sys.executable, "-m", "slung_plan", *args, "--lap", "flying", "--pointmass", str(path)],
+                          cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert done.returncode != 0 and "has no `flying` lap" in done.stderr, done.stderr[-2000:]

@@ -1,14 +1,20 @@
-"""`python -m slung_plan --task TASK` (`slung plan --task TASK`): the full model's minimum-time
-first lap of a race task.
+"""`python -m slung_plan --task TASK` (`slung plan --task TASK`): the minimum-time first or flying
+lap of a race task, of the full model or of the point mass.
 
     slung plan --task race1_circle --no-pointmass --intervals 8 --json out.json
     slung plan --task race3 --cables --max-tension 100 --pointmass pm.json --json out.json
+    slung plan --task race1 --lap flying --pointmass pm.json --intervals 20 --json out.json
+    slung plan --task race1 --model pointmass --lap flying --intervals 20 --json out.json
 
-The warm start is a point-mass lap: `--pointmass FILE` (a `python -m slung_train.pointmass
---json` result with a first lap), else one is solved here (needs torch), else (`--no-pointmass`)
-straight lines through the gate centres. Exit code 0 only when IPOPT reports success; a solve
-that did not converge says so (its status, on stderr too) and reports no lap time
-(`lap_time_s` null; the unconverged iterate's in `unconverged_lap_time_s`).
+`--model full` (default, `slung_plan.ocp`): the warm start is a point-mass lap (`--pointmass
+FILE`: a `python -m slung_train.pointmass --json` result, or a `--model pointmass` one, holding
+the lap asked for, `laps.first` or `laps.flying`), else one is solved here (needs torch), else
+(`--no-pointmass`) straight lines through the gate centres. `--model pointmass`
+(`slung_plan.pointmass`): the point mass on the same grid, from straight lines
+(`--speed`), optionally with `--max-turn-rate`. Exit code 0 only when IPOPT reports success; a
+solve that did not converge says so (its status, on stderr too) and reports no lap time
+(`lap_time_s` null; the unconverged iterate's in `unconverged_lap_time_s`). The JSON has
+`"lap"` ("first" or "flying") and `"model"` ("full" or "pointmass").
 """
 
 from __future__ import annotations
@@ -17,27 +23,44 @@ import argparse
 import json
 import os
 import sys
+from typing import Callable
 
 import numpy as np
 
 import slung
-from slung_plan import ocp, report, warm_start
+from slung_plan import ocp, pointmass, report, warm_start
 from slung_plan.model import params_of
 
 
-def _pointmass_lap(task: str, path: str | None, margin: float) -> dict:
-    """The first lap of a point-mass result file, or one solved now by slung_train.pointmass."""
+def _pointmass_lap(task: str, path: str | None, margin: float, lap: str) -> dict:
+    """The `lap` ("first" or "flying") of a point-mass result file, or one solved now by
+    slung_train.pointmass."""
     if path is not None:
-        with open(path) as f:
-            return json.load(f)["laps"]["first"]
-    from slung_train import pointmass  # torch: only when no file is given
+        try:
+            with open(path) as f:
+                laps = json.load(f)["laps"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise SystemExit(f"--pointmass {path}: not a point-mass result with `laps` ({e!r})") from None
+        if lap not in laps:
+            raise SystemExit(f"--pointmass {path}: has no `{lap}` lap (has: {', '.join(laps) or 'none'}); solve "
+                             f"one with `python -m slung_train.pointmass {task} --lap {lap} --max-turn-rate 11.3 "
+                             f"--json FILE`")
+        return laps[lap]
+    from slung_train import pointmass as handwritten  # torch: only when no file is given
 
-    return pointmass.main([task, "--lap", "first", "--max-turn-rate", "11.3", "--margin", str(margin)])["laps"]["first"]
+    argv = [task, "--lap", lap, "--max-turn-rate", "11.3", "--margin", str(margin)]
+    return handwritten.main(argv)["laps"][lap]
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m slung_plan", description=__doc__.split("\n\n")[0])
     p.add_argument("--task", required=True, help="race task: built-in name or task TOML path")
+    p.add_argument("--lap", choices=list(ocp.LAPS), default="first",
+                   help="first lap from the nominal start at rest, or the flying (periodic) lap from gate 1 to gate 1")
+    p.add_argument("--model", choices=["full", "pointmass"], default="full",
+                   help="the full model (payload, links, quads) or the point mass of slung_train.pointmass")
+    p.add_argument("--max-turn-rate", type=float, default=None, metavar="RAD_S",
+                   help="point mass only: bound how fast the thrust direction turns [rad/s]")
     p.add_argument("--intervals", type=int, default=10, help="shooting intervals per gate-to-gate phase")
     p.add_argument("--rk4-steps", type=int, default=4, help="RK4 steps per interval")
     p.add_argument("--margin", type=float, default=0.0, help="shrink every opening by M [m] per side")
@@ -58,31 +81,76 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _check(args: argparse.Namespace) -> None:
+    """Refuses option combinations that do not apply (SystemExit with the reason)."""
+    if args.intervals < 1:
+        raise SystemExit(f"--intervals must be at least 1, got {args.intervals}")
+    if args.model == "pointmass":  # (--no-pointmass is what it does anyway: straight lines)
+        full_only = {"--cables": args.cables, "--max-tension": args.max_tension is not None,
+                     "--smoothing": args.smoothing != 0.0, "--pointmass": args.pointmass is not None,
+                     "--time-scale": args.time_scale != 1.0,
+                     "--jit": args.jit, "--expand": args.expand}
+        bad = [k for k, v in full_only.items() if v]
+        if bad:
+            raise SystemExit(f"{', '.join(bad)}: only with --model full")
+        w = args.max_turn_rate
+        if w is not None and not (np.isfinite(w) and w > 0):
+            raise SystemExit(f"--max-turn-rate must be finite and > 0, got {w}")
+    elif args.max_turn_rate is not None:
+        raise SystemExit("--max-turn-rate: only with --model pointmass (the full model's body rates are bounded)")
+
+
+def _options(args: argparse.Namespace) -> ocp.Options:
+    return ocp.Options(intervals=args.intervals, lap=args.lap, rk4_steps=args.rk4_steps, margin=args.margin,
+                       cables=args.cables, max_tension=args.max_tension, smoothing=args.smoothing,
+                       max_iter=args.max_iter, print_level=args.print_level, jit=args.jit,
+                       expand=args.expand, max_turn_rate=args.max_turn_rate)
+
+
+Solved = tuple[dict, ocp.Solution, Callable[[], list]]
+
+
+def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> Solved:
+    """Solves the full model's lap: (the result without nodes, the solution, the nodes' maker)."""
+    p, start = params_of(dyn), np.array(dyn.nominal_start)
+    if args.no_pointmass:
+        guess = warm_start.straight_lines(p, start, ocp.gates_of(dyn.track), args.intervals, args.speed, args.lap)
+    else:
+        lap = _pointmass_lap(args.task, args.pointmass, args.margin, args.lap)
+        guess = warm_start.from_pointmass(p, start, lap, args.intervals, args.time_scale, args.lap)
+    prob = ocp.build(p, dyn.track, start, opt)
+    sol = ocp.solve(prob, guess, opt)
+    out = report.summary(dyn, p, sol, opt)
+    return out, sol, lambda: report.nodes(dyn, p, sol, opt)
+
+
+def _pointmass(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> Solved:
+    """Solves the point mass's lap: (the result without nodes, the solution, the nodes' maker)."""
+    pm = pointmass.PointMass.of(params_of(dyn))
+    sol, free = pointmass.plan(pm, dyn.track, opt, args.speed)
+    out = pointmass.result(pm, dyn.track, sol, opt)
+    nodes = out.pop("nodes")
+    if free is not None:
+        out["free_lap_time_s"] = free.lap_time_s if free.success else None
+    return out, sol, lambda: nodes
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    _check(args)
     dyn = slung.Dynamics(args.task)
     if dyn.track is None:
         raise SystemExit(f"{args.task} is not a race task")
-    p, start = params_of(dyn), np.array(dyn.nominal_start)
-    opt = ocp.Options(intervals=args.intervals, rk4_steps=args.rk4_steps, margin=args.margin,
-                      cables=args.cables, max_tension=args.max_tension, smoothing=args.smoothing,
-                      max_iter=args.max_iter, print_level=args.print_level, jit=args.jit,
-                      expand=args.expand)
-    if args.no_pointmass:
-        guess = warm_start.straight_lines(p, start, ocp.gates_of(dyn.track), args.intervals, args.speed)
-    else:
-        lap = _pointmass_lap(args.task, args.pointmass, args.margin)
-        guess = warm_start.from_pointmass(p, start, lap, args.intervals, args.time_scale)
-    prob = ocp.build(p, dyn.track, start, opt)
-    sol = ocp.solve(prob, guess, opt)
-    out = {"task": args.task, "model": "full", "lap": "first", "options": vars(args)}
-    out.update(report.summary(dyn, p, sol, opt))
+    opt = _options(args)
+    out = {"task": args.task, "model": args.model, "lap": args.lap, "options": vars(args)}
+    solved, sol, nodes = (_full if args.model == "full" else _pointmass)(args, dyn, opt)
+    out.update(solved)
     if not sol.success:
         out["unconverged_lap_time_s"], out["lap_time_s"] = out["lap_time_s"], None
         print(f"slung plan: IPOPT did not converge ({sol.status}); no lap time", file=sys.stderr)
-    print(json.dumps({k: v for k, v in out.items() if k != "options"}, indent=1))
+    print(json.dumps({k: v for k, v in out.items() if k not in ("options", "laps")}, indent=1))
     if args.json:
-        out["nodes"] = report.nodes(dyn, p, sol, opt)
+        out["nodes"] = nodes()
         tmp = f"{args.json}.tmp"
         with open(tmp, "w") as f:
             json.dump(out, f, indent=1)

@@ -1,8 +1,10 @@
-"""Minimum-time first lap of a race task with the full model (`slung_plan.model`), by CasADi
-and IPOPT.
+"""Minimum-time laps of a race task with the full model (`slung_plan.model`), by CasADi and
+IPOPT: the first lap from the nominal start at rest (`lap = "first"`) or the flying, periodic
+lap (`lap = "flying"`).
 
-Discretisation: K gate-to-gate phases (start → gate 1 → … → gate K), each with its own free
-duration T_k and `intervals` equal intervals; multiple shooting, each interval integrated by
+Discretisation: K gate-to-gate phases (first lap: start → gate 1 → … → gate K; flying lap:
+gate 1 → gate 2 → … → gate K → gate 1), each with its own free duration T_k and `intervals`
+equal intervals; multiple shooting, each interval integrated by
 `rk4_steps` classical RK4 steps with its per-motor thrusts held constant, each step followed by
 the projection onto the state's manifolds, exactly as the Rust integrator steps (so the nodes
 keep unit quaternions and link directions, and `slung sim` replays an interval).
@@ -18,6 +20,17 @@ on gate k's plane, inside its opening shrunk by `margin` on each side, moving fo
 it. Options: `cables` (every link tension ≥ 0) and `max_tension` (every tension ≤ N), both at
 every interval's start node with its thrusts. Objective: Σ T_k, plus `smoothing` times the
 summed squared changes of the motor thrusts between intervals over f_max² (0 by default).
+
+The flying lap (`periodic_residual`): X_0 is free but the payload is on gate 1's plane, inside
+its opening shrunk by `margin`, moving forward; the phases end on gates 2, …, K, and the last
+node X_M repeats X_0 in everything a lap repeats: payload position and velocity, every link's
+direction q_i and angular velocity omega_i (so X_0's links are unit and omega_i ⟂ q_i), every
+quad's attitude as a rotation (the vector part of conj(q_0) ⊗ q_M is zero and |q_0| = 1: the
+same rotation, q and −q alike, no other; so its thrust axis R e3 and R e1 repeat) and body
+rates. When every attachment is at the payload's centre (rho_i = 0) the payload's own attitude
+decouples (it is torque-free and drives nothing); X_0 then holds the start's payload attitude
+and rate (identity, at rest), which a lap repeats by itself; otherwise the payload's attitude
+(as a rotation) and body rates are periodic too.
 """
 
 from __future__ import annotations
@@ -51,11 +64,15 @@ def gates_of(track: dict) -> list[Gate]:
     ]
 
 
+LAPS = ("first", "flying")
+
+
 @dataclass
 class Options:
     """Discretisation, constraint and IPOPT settings of a solve."""
 
     intervals: int = 10  # per gate-to-gate phase
+    lap: str = "first"  # "first" (from the nominal start at rest) or "flying" (periodic)
     rk4_steps: int = 4  # per interval
     margin: float = 0.0  # opening shrunk on each side [m]
     cables: bool = False  # link tensions ≥ 0
@@ -69,6 +86,13 @@ class Options:
     jit: bool = False  # compile the NLP's functions to C with the system's `gcc` first
     print_time: bool = False  # CasADi's per-function timings
     ipopt: dict = field(default_factory=dict)  # extra IPOPT options
+    max_turn_rate: float | None = None  # point mass only (`slung_plan.pointmass`) [rad/s]
+
+    def __post_init__(self) -> None:
+        if self.lap not in LAPS:
+            raise ValueError(f"lap must be one of {LAPS}, got {self.lap!r}")
+        if self.intervals < 1:
+            raise ValueError(f"intervals must be at least 1, got {self.intervals}")
 
 
 def rk4_function(p: SystemParams, steps: int) -> ca.Function:
@@ -144,8 +168,67 @@ def _gate_rows(gate: Gate, x_end: Any, margin: float) -> tuple[list, list, list]
     return g, [0.0, -half[0], -half[1], 0.0], [0.0, half[0], half[1], np.inf]
 
 
+def quat_rotation_residual(q0: Any, q1: Any) -> Any:
+    """The vector part of conj(q0) ⊗ q1 (3): zero exactly when q1 = c q0 for a scalar c, so for
+    unit quaternions when both are the same rotation (q1 = ±q0), and for no other pair; its
+    Jacobian has rank 3 there (with |q0| = 1 a regular system)."""
+    w0, v0, w1, v1 = q0[0], q0[1:4], q1[0], q1[1:4]
+    return w0 * v1 - w1 * v0 - ca.cross(v0, v1)
+
+
+def payload_decouples(p: SystemParams) -> bool:
+    """True when every link is attached at the payload's centre (rho_i = 0): the payload's
+    attitude and body rates then drive nothing and are torque-free."""
+    return all(not np.any(q.attachment) for q in p.quads)
+
+
+def periodic_residual(p: SystemParams, x0: Any, xm: Any) -> Any:
+    """Zero exactly when the state `xm` repeats `x0` as a lap must (see the module's
+    docstring): payload position and velocity; per link q_i, omega_i; per quad |R_i q| = 1 at
+    x0, the same rotation (q or −q) and body rates; the payload's attitude and rates too
+    unless `payload_decouples(p)`."""
+    rows = [xm[0:6] - x0[0:6]]
+    if not payload_decouples(p):
+        rows += [ca.sumsqr(x0[6:10]) - 1.0, quat_rotation_residual(x0[6:10], xm[6:10]), xm[10:13] - x0[10:13]]
+    for i in range(p.n):
+        lo = link_offset(i)
+        rows.append(xm[lo : lo + 6] - x0[lo : lo + 6])
+    for i in range(p.n):
+        qo = quad_offset(p.n, i)
+        rows += [ca.sumsqr(x0[qo : qo + 4]) - 1.0, quat_rotation_residual(x0[qo : qo + 4], xm[qo : qo + 4]),
+                 xm[qo + 4 : qo + 7] - x0[qo + 4 : qo + 7]]
+    return ca.vertcat(*rows)
+
+
+def _flying_rows(p: SystemParams, gates: list[Gate], X: Any, n_i: int, margin: float) -> tuple[list, list, list]:
+    """The flying lap's gate and seam constraints: gate 1 at X_0, gate j + 1 at the end of
+    phase j (j = 1 … K − 1), and X_M repeating X_0 (`periodic_residual`)."""
+    g, lbg, ubg = [], [], []
+    for j, gate in enumerate(gates):
+        rows, lo, hi = _gate_rows(gate, X[:, j * n_i], margin)
+        g.append(ca.vertcat(*rows))
+        lbg.append(lo)
+        ubg.append(hi)
+    seam = periodic_residual(p, X[:, 0], X[:, -1])
+    g.append(seam)
+    lbg.append(np.zeros(seam.shape[0]))
+    ubg.append(np.zeros(seam.shape[0]))
+    return g, lbg, ubg
+
+
+def _first_node_bounds(p: SystemParams, start: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, k: int,
+                       lap: str) -> None:
+    """First lap: X_0 is `start`. Flying lap: X_0 is free but, when the payload decouples, its
+    attitude and rates are the start's."""
+    nx = p.state_dim
+    if lap == "first":
+        lbx[k : k + nx] = ubx[k : k + nx] = start
+    elif payload_decouples(p):
+        lbx[k + 6 : k + 13] = ubx[k + 6 : k + 13] = start[6:13]
+
+
 def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Problem:
-    """The minimum-time first-lap NLP (see the module's docstring)."""
+    """The minimum-time NLP of `opt.lap` (see the module's docstring)."""
     gates = gates_of(track)
     if opt.margin >= min(float(g.half.min()) for g in gates):
         raise ValueError(f"margin {opt.margin} m closes the smallest opening")
@@ -157,11 +240,16 @@ def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Prob
     dt = ca.horzcat(*[ca.repmat(T[j] / n_i, 1, n_i) for j in range(k)])
     rk4 = rk4_function(p, opt.rk4_steps).map(m)
     g, lbg, ubg = [ca.vec(rk4(X[:, :-1], U, dt) - X[:, 1:])], [np.zeros(m * nx)], [np.zeros(m * nx)]
-    for j, gate in enumerate(gates):
-        rows, lo, hi = _gate_rows(gate, X[:, (j + 1) * n_i], opt.margin)
-        g.append(ca.vertcat(*rows))
-        lbg.append(lo)
-        ubg.append(hi)
+    if opt.lap == "flying":
+        rows = _flying_rows(p, gates, X, n_i, opt.margin)
+        for acc, new in zip((g, lbg, ubg), rows):
+            acc += new
+    else:
+        for j, gate in enumerate(gates):
+            rows, lo, hi = _gate_rows(gate, X[:, (j + 1) * n_i], opt.margin)
+            g.append(ca.vertcat(*rows))
+            lbg.append(lo)
+            ubg.append(hi)
     if opt.cables or opt.max_tension is not None:
         tension, _ = tension_function(p).map(m)(X[:, :-1], U)
         g.append(ca.vec(tension))
@@ -174,7 +262,7 @@ def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Prob
     xlo, xhi = _state_bounds(p, track)
     lbx = np.concatenate([np.full(k, opt.min_phase), np.tile(xlo, m + 1), np.zeros(m * nu)])
     ubx = np.concatenate([np.full(k, 60.0), np.tile(xhi, m + 1), np.full(m * nu, p.max_motor_thrust)])
-    lbx[k : k + nx] = ubx[k : k + nx] = start
+    _first_node_bounds(p, start, lbx, ubx, k, opt.lap)
     nlp = {"x": w, "f": f, "g": ca.vertcat(*g)}
     return Problem(nlp, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), (k, m, nx, nu))
 

@@ -8,6 +8,10 @@ hover formation of the start (links and quads) so that its vertical points along
 mass's thrust; links and quads do not rotate relative to the formation (zero link and body
 rates), and every quad's thrust is its hover thrust scaled by the point mass's thrust over
 its weight. Quaternions are Hamilton [w, x, y, z].
+
+First lap (`lap = "first"`): node 0 is the nominal start. Flying lap (`lap = "flying"`, the
+`laps.flying` entry: from gate 1 back to gate 1, its passages gates 2, …, K, 1): node 0 is the
+formation on the line at gate 1, and the last node repeats it.
 """
 
 from __future__ import annotations
@@ -86,10 +90,16 @@ def node_times(durations: np.ndarray, intervals: int) -> np.ndarray:
 
 
 def from_pointmass(
-    p: SystemParams, start: np.ndarray, lap: Mapping[str, Any], intervals: int, time_scale: float = 1.0
+    p: SystemParams,
+    start: np.ndarray,
+    lap: Mapping[str, Any],
+    intervals: int,
+    time_scale: float = 1.0,
+    kind: str = "first",
 ) -> Guess:
-    """The guess from a point-mass lap (`laps.first` of `slung_train.pointmass --json`) on a
-    grid of `intervals` intervals per gate-to-gate phase, its times stretched by `time_scale`."""
+    """The guess from a point-mass lap (`laps.first` or, with `kind = "flying"`, `laps.flying`
+    of `slung_train.pointmass --json`) on a grid of `intervals` intervals per gate-to-gate
+    phase, its times stretched by `time_scale`."""
     passes = np.array([q["time_s"] for q in lap["passages"]])
     durations = np.diff(np.concatenate([[0.0], passes])) * time_scale
     traj = lap["trajectory"]
@@ -111,7 +121,10 @@ def from_pointmass(
             for t in times
         ]
     )
-    states[0] = start
+    if kind == "flying":
+        states[-1] = states[0]
+    else:
+        states[0] = start
     f_hover = hover_thrusts(p, start)
     motors = []
     for t in times[:-1]:
@@ -121,18 +134,28 @@ def from_pointmass(
     return Guess(durations, states, np.array(motors))
 
 
-def straight_lines(p: SystemParams, start: np.ndarray, gates: list, intervals: int, speed: float) -> Guess:
-    """A guess without a point-mass lap: the payload on straight lines from the start through
-    the gates' centres at `speed` [m/s], the formation upright, the hover thrusts."""
-    points = [start[0:3]] + [g.centre for g in gates]
+def straight_lines(
+    p: SystemParams, start: np.ndarray, gates: list, intervals: int, speed: float, kind: str = "first"
+) -> Guess:
+    """A guess without a point-mass lap: the payload on straight lines at `speed` [m/s] from the
+    start through the gates' centres (`kind = "flying"`: from gate 1's centre through gates
+    2, …, K back to gate 1's), the formation upright, the hover thrusts."""
+    if kind == "flying":
+        points = [g.centre for g in gates] + [gates[0].centre]
+    else:
+        points = [start[0:3]] + [g.centre for g in gates]
     durations = np.array([max(np.linalg.norm(b - a) / speed, 0.2) for a, b in zip(points, points[1:])])
     states = []
     for k, (a, b) in enumerate(zip(points, points[1:])):
         v = (b - a) / durations[k]
         for j in range(intervals):
             states.append(_formation_state(p, start, a + v * durations[k] * j / intervals, v, np.array([0, 0, 1.0])))
-    states.append(_formation_state(p, start, points[-1], (points[-1] - points[-2]) / durations[-1], np.array([0, 0, 1.0])))
+    v_end = (points[-1] - points[-2]) / durations[-1]
+    states.append(_formation_state(p, start, points[-1], v_end, np.array([0, 0, 1.0])))
     states = np.stack(states)
-    states[0] = start
+    if kind == "flying":
+        states[-1] = states[0]
+    else:
+        states[0] = start
     motors = np.tile(np.repeat(hover_thrusts(p, start) / 4.0, 4), (len(states) - 1, 1))
     return Guess(durations, states, motors)
