@@ -229,7 +229,7 @@ def test_planner_rk4_interval_matches_rust_integration() -> None:
     """One shooting interval of slung_plan.ocp (projected RK4 steps on the CasADi model, motor
     input) against the same steps on the Rust derivative, n = 3 with attachments."""
     from slung_plan import ocp
-    from slung_plan.report import project_state
+    from slung_plan.report import rust_rk4
 
     rng = np.random.default_rng(11)
     dyn = slung.Dynamics("race3", attachments=rng.uniform(-0.1, 0.1, (3, 3)))
@@ -238,13 +238,7 @@ def test_planner_rk4_interval_matches_rust_integration() -> None:
     motors = rng.uniform(0.0, p.max_motor_thrust, 12)
     steps, dt = 4, 0.02
     planned = np.array(ocp.rk4_function(p, steps)(x0, motors, dt)).ravel()
-    wrench, x, h = dyn.wrench_from_motors(motors), x0.copy(), dt / steps
-    for _ in range(steps):
-        k1 = dyn.derivative(x, wrench)
-        k2 = dyn.derivative(x + 0.5 * h * k1, wrench)
-        k3 = dyn.derivative(x + 0.5 * h * k2, wrench)
-        k4 = dyn.derivative(x + h * k3, wrench)
-        x = project_state(p, x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
+    x = rust_rk4(dyn, p, x0, dyn.wrench_from_motors(motors), dt / steps, steps)
     for sl in blocks(p.n):
         assert block_error(planned, x, sl) <= TOLERANCE
 

@@ -55,6 +55,19 @@ def project_state(p: SystemParams, x: np.ndarray) -> np.ndarray:
     return x
 
 
+def rust_rk4(dynamics: Any, p: SystemParams, x: np.ndarray, wrench: np.ndarray, h: float, steps: int) -> np.ndarray:
+    """`steps` projected RK4 steps of length `h` [s] of the Rust model (`slung.Dynamics.derivative`)
+    from `x` under the constant `wrench` (4 n): what the Rust integrator does."""
+    x = x.copy()
+    for _ in range(steps):
+        k1 = dynamics.derivative(x, wrench)
+        k2 = dynamics.derivative(x + 0.5 * h * k1, wrench)
+        k3 = dynamics.derivative(x + 0.5 * h * k2, wrench)
+        k4 = dynamics.derivative(x + h * k3, wrench)
+        x = project_state(p, x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
+    return x
+
+
 def rust_replay_defect(dynamics: Any, sol: Solution, opt: Options, refine: int = 4) -> float:
     """Largest |X_{j+1} - Φ(X_j)| over the intervals, Φ integrating the Rust model
     (`slung.Dynamics.derivative`, wrench input from `wrench_from_motors`) by projected RK4
@@ -67,13 +80,7 @@ def rust_replay_defect(dynamics: Any, sol: Solution, opt: Options, refine: int =
         wrench = dynamics.wrench_from_motors(motors)
         steps = opt.rk4_steps * refine
         h = (times[j + 1] - times[j]) / steps
-        x = sol.states[j].copy()
-        for _ in range(steps):
-            k1 = dynamics.derivative(x, wrench)
-            k2 = dynamics.derivative(x + 0.5 * h * k1, wrench)
-            k3 = dynamics.derivative(x + 0.5 * h * k2, wrench)
-            k4 = dynamics.derivative(x + h * k3, wrench)
-            x = project_state(p, x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
+        x = rust_rk4(dynamics, p, sol.states[j], wrench, h, steps)
         worst = max(worst, float(np.max(np.abs(x - sol.states[j + 1]))))
     return worst
 
