@@ -13,16 +13,14 @@ pub struct GateMargins {
     pub per_gate_m: Vec<Vec<f64>>,
 }
 
-/// The `q`-quantile of `v` (linear interpolation), `None` for no values.
+/// The `q`-quantile of `v` (the eval's linear interpolation), `None` for no values.
 fn quantile(v: &[f64], q: f64) -> Option<f64> {
     if v.is_empty() {
         return None;
     }
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
-    let pos = q * (s.len() - 1) as f64;
-    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-    Some(s[lo] + (pos - lo as f64) * (s[hi] - s[lo]))
+    Some(crate::eval::stats::quantile_sorted(&s, q))
 }
 
 /// The per-gate margin figure.
