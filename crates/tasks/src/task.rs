@@ -408,7 +408,6 @@ impl Task {
                     physical.link_tension_bound_n,
                 );
             }
-            let s = StateRef::new(state, layout);
             if let Some(r) = self.race() {
                 let b = s.payload_position();
                 let time = SubstepTime { t0, index: sub, h };
