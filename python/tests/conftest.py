@@ -12,8 +12,9 @@ The Rust side of the ONNX round trip runs the `slung` binary:
 `OBS.npy` is written by ``numpy.save``: dtype ``<f4``, C order, shape (batch, obs_dim);
 the command must write `ACT.npy` the same way with shape (batch, act_dim): the policy's
 actions for each observation row, exactly as the Rust runtime computes them (no clipping).
-`SLUNG_BIN` defaults to ``$CARGO_TARGET_DIR/release/slung`` (``CARGO_TARGET_DIR`` defaults
-to the checkout's ``target/``). Tests that need it are
+`SLUNG_BIN` defaults to what `slung_train.binary.find` finds (the release build under
+``$CARGO_TARGET_DIR``, else the newest of the checkout's ``target/`` and ``~/.cache/slung/target``).
+Tests that need it are
 skipped, with the reason, when the binary or its `policy-run` subcommand is missing.
 """
 
@@ -37,12 +38,14 @@ SLUNG_MISSING = (
 
 
 def slung_bin() -> Path:
-    """Path of the `slung` CLI binary ($SLUNG_BIN, else $CARGO_TARGET_DIR/release/slung)."""
-    explicit = os.environ.get("SLUNG_BIN")
-    if explicit:
-        return Path(explicit)
-    target = os.environ.get("CARGO_TARGET_DIR") or str(REPO / "target")
-    return Path(target) / "release" / "slung"
+    """Path of the `slung` CLI binary: `slung_train.binary.find()` (the product's one lookup),
+    or where it would be when there is none (tests needing it then skip)."""
+    from slung_train import binary
+
+    try:
+        return binary.find()
+    except binary.BinaryNotFound:
+        return binary.candidates()[0]
 
 
 def rust_actions(onnx_path: str | os.PathLike, obs_npy_path: str | os.PathLike) -> np.ndarray:

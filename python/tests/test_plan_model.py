@@ -237,7 +237,7 @@ def test_planner_rk4_interval_matches_rust_integration() -> None:
     x0 = random_state(p, rng)
     motors = rng.uniform(0.0, p.max_motor_thrust, 12)
     steps, dt = 4, 0.02
-    planned = np.array(ocp.rk4_function(p, steps)(x0, motors, dt)).ravel()
+    planned = np.array(ocp.rk4_function(p, steps)(x0, motors, dt)[0]).ravel()
     x = rust_rk4(dyn, p, x0, dyn.wrench_from_motors(motors), dt / steps, steps)
     for sl in blocks(p.n):
         assert block_error(planned, x, sl) <= TOLERANCE

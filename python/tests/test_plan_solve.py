@@ -2,7 +2,8 @@
 phase of 8 RK4 steps, straight-line warm start; a few seconds): IPOPT converges; every planned interval is a
 `slung sim` scenario that, integrated by the Rust model at a 0.1 ms step, ends on the next node
 within 1 mm (positions) and 1 mrad (directions, attitudes); a solve cut short says so (its
-status, exit code ≠ 0, no lap time); `--cables` keeps every link tension ≥ 0 at the nodes.
+status, exit code ≠ 0, no lap time); `--cables` keeps every link tension ≥ 0 at the nodes, and with `--tension-at steps`
+at every RK4 step's start.
 
 The flying lap (`--lap flying`) on the same short problem: it converges, its last node repeats
 its first within 1e-6 (payload position and velocity, link directions and rates, thrust axes,
@@ -107,6 +108,19 @@ def test_cables_keep_every_tension_non_negative(tmp_path: Path) -> None:
     done, result = plan(tmp_path, "--cables")
     assert done.returncode == 0, done.stderr[-2000:]
     assert result["link_tension_n"]["min"] >= -1e-6
+    assert result["link_tension_steps_n"]["at"] == "nodes"
+
+
+def test_cables_at_every_step_bound_the_tensions_between_nodes(tmp_path: Path) -> None:
+    """`--tension-at steps`: the bounds hold at every RK4 step's start, as the summary's
+    `link_tension_steps_n` (recomputed from the nodes) says; the bound is binding (the
+    tension reaches it), so a constraint left out would show."""
+    done, result = plan(tmp_path, "--cables", "--max-tension", "9", "--tension-at", "steps")
+    assert done.returncode == 0, done.stderr[-2000:]
+    steps = result["link_tension_steps_n"]
+    assert steps["at"] == "steps"
+    assert steps["min"] >= -1e-6 and steps["max"] <= 9.0 + 1e-6, steps
+    assert steps["max"] > 9.0 - 1e-3, steps
 
 
 @pytest.fixture(scope="module")

@@ -66,6 +66,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--margin", type=float, default=0.0, help="shrink every opening by M [m] per side")
     p.add_argument("--cables", action="store_true", help="every link tension ≥ 0")
     p.add_argument("--max-tension", type=float, default=None, help="every link tension ≤ N [N]")
+    p.add_argument("--tension-at", choices=list(ocp.TENSION_AT), default="nodes",
+                   help="where --cables and --max-tension hold: at the nodes, or at every RK4 step's start "
+                        "within each interval too (between nodes a node-bounded lap can still push)")
     p.add_argument("--smoothing", type=float, default=0.0, help="weight of squared motor-thrust changes")
     p.add_argument("--max-iter", type=int, default=1000)
     p.add_argument("--time-scale", type=float, default=1.0, help="stretch the point-mass lap's times")
@@ -87,6 +90,7 @@ def _check(args: argparse.Namespace) -> None:
         raise SystemExit(f"--intervals must be at least 1, got {args.intervals}")
     if args.model == "pointmass":  # (--no-pointmass is what it does anyway: straight lines)
         full_only = {"--cables": args.cables, "--max-tension": args.max_tension is not None,
+                     "--tension-at": args.tension_at != "nodes",
                      "--smoothing": args.smoothing != 0.0, "--pointmass": args.pointmass is not None,
                      "--time-scale": args.time_scale != 1.0,
                      "--jit": args.jit, "--expand": args.expand}
@@ -102,7 +106,8 @@ def _check(args: argparse.Namespace) -> None:
 
 def _options(args: argparse.Namespace) -> ocp.Options:
     return ocp.Options(intervals=args.intervals, lap=args.lap, rk4_steps=args.rk4_steps, margin=args.margin,
-                       cables=args.cables, max_tension=args.max_tension, smoothing=args.smoothing,
+                       cables=args.cables, max_tension=args.max_tension, tension_at=args.tension_at,
+                       smoothing=args.smoothing,
                        max_iter=args.max_iter, print_level=args.print_level, jit=args.jit,
                        expand=args.expand, max_turn_rate=args.max_turn_rate)
 

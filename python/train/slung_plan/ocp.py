@@ -18,7 +18,8 @@ X_{j+1} = RK4(X_j, U_j, T_k / intervals); every quad's body rates within ±max_b
 every node; the payload inside the arena box at every node; at the end of phase k the payload
 on gate k's plane, inside its opening shrunk by `margin` on each side, moving forward through
 it. Options: `cables` (every link tension ≥ 0) and `max_tension` (every tension ≤ N), both at
-every interval's start node with its thrusts. Objective: Σ T_k, plus `smoothing` times the
+every interval's start node with its thrusts, or (`tension_at = "steps"`) at the start of every
+RK4 step of every interval. Objective: Σ T_k, plus `smoothing` times the
 summed squared changes of the motor thrusts between intervals over f_max² (0 by default).
 
 The flying lap (`periodic_residual`): X_0 is free but the payload is on gate 1's plane, inside
@@ -44,6 +45,12 @@ import numpy as np
 
 from slung_plan.model import SystemParams, evaluate, link_offset, project, quad_offset, wrench_from_motors
 from slung_plan.warm_start import Guess
+
+
+#: Where `cables` and `max_tension` hold: at every node (each interval's start, with its
+#: thrusts), or at the start of every RK4 step inside each interval too ("steps"; between the
+#: nodes a lap bounded at nodes only can still push: docs/plan.md).
+TENSION_AT = ("nodes", "steps")
 
 
 @dataclass(frozen=True)
@@ -77,6 +84,7 @@ class Options:
     margin: float = 0.0  # opening shrunk on each side [m]
     cables: bool = False  # link tensions ≥ 0
     max_tension: float | None = None  # link tensions ≤ this [N]
+    tension_at: str = "nodes"  # where the tension bounds hold: "nodes" or every RK4 "steps"' start
     smoothing: float = 0.0  # weight of squared motor-thrust changes / f_max²
     min_phase: float = 0.05  # shortest phase [s]
     max_iter: int = 1000
@@ -93,12 +101,15 @@ class Options:
             raise ValueError(f"lap must be one of {LAPS}, got {self.lap!r}")
         if self.intervals < 1:
             raise ValueError(f"intervals must be at least 1, got {self.intervals}")
+        if self.tension_at not in TENSION_AT:
+            raise ValueError(f"tension_at must be one of {TENSION_AT}, got {self.tension_at!r}")
 
 
 def rk4_function(p: SystemParams, steps: int) -> ca.Function:
-    """`F(x, motors, dt) -> x_next`: `steps` RK4 steps of dt / steps with the motors held,
-    each followed by the projection onto the manifolds: the Rust integrator's
-    `Integrator::Rk4.step` (`slung sim` with `dt / steps` replays an interval)."""
+    """`F(x, motors, dt) -> (x_next, tensions)`: `steps` RK4 steps of dt / steps with the motors
+    held, each followed by the projection onto the manifolds: the Rust integrator's
+    `Integrator::Rk4.step` (`slung sim` with `dt / steps` replays an interval); `tensions`
+    (n × steps) [N] are the link tensions at each step's start state (column 0: at x)."""
     x = ca.SX.sym("x", p.state_dim)
     t = ca.SX.sym("motors", 4 * p.n)
     dt = ca.SX.sym("dt")
@@ -109,13 +120,15 @@ def rk4_function(p: SystemParams, steps: int) -> ca.Function:
 
     h = dt / steps
     y = x
+    tensions = []
     for _ in range(steps):
-        k1 = f(y)
+        k1, tension = evaluate(p, y, w)
+        tensions.append(tension)
         k2 = f(y + 0.5 * h * k1)
         k3 = f(y + 0.5 * h * k2)
         k4 = f(y + h * k3)
         y = project(p, y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
-    return ca.Function("rk4", [x, t, dt], [y], ["x", "motors", "dt"], ["x_next"])
+    return ca.Function("rk4", [x, t, dt], [y, ca.horzcat(*tensions)], ["x", "motors", "dt"], ["x_next", "tensions"])
 
 
 def tension_function(p: SystemParams) -> ca.Function:
@@ -238,8 +251,8 @@ def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Prob
     X = ca.MX.sym("X", nx, m + 1)
     U = ca.MX.sym("U", nu, m)
     dt = ca.horzcat(*[ca.repmat(T[j] / n_i, 1, n_i) for j in range(k)])
-    rk4 = rk4_function(p, opt.rk4_steps).map(m)
-    g, lbg, ubg = [ca.vec(rk4(X[:, :-1], U, dt) - X[:, 1:])], [np.zeros(m * nx)], [np.zeros(m * nx)]
+    x_next, step_tensions = rk4_function(p, opt.rk4_steps).map(m)(X[:, :-1], U, dt)
+    g, lbg, ubg = [ca.vec(x_next - X[:, 1:])], [np.zeros(m * nx)], [np.zeros(m * nx)]
     if opt.lap == "flying":
         rows = _flying_rows(p, gates, X, n_i, opt.margin)
         for acc, new in zip((g, lbg, ubg), rows):
@@ -251,10 +264,14 @@ def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Prob
             lbg.append(lo)
             ubg.append(hi)
     if opt.cables or opt.max_tension is not None:
-        tension, _ = tension_function(p).map(m)(X[:, :-1], U)
+        if opt.tension_at == "nodes":
+            tension, _ = tension_function(p).map(m)(X[:, :-1], U)
+        else:
+            tension = step_tensions
+        rows = tension.numel()
         g.append(ca.vec(tension))
-        lbg.append(np.full(m * p.n, 0.0 if opt.cables else -np.inf))
-        ubg.append(np.full(m * p.n, np.inf if opt.max_tension is None else opt.max_tension))
+        lbg.append(np.full(rows, 0.0 if opt.cables else -np.inf))
+        ubg.append(np.full(rows, np.inf if opt.max_tension is None else opt.max_tension))
     f = ca.sum1(T)
     if opt.smoothing > 0.0:
         f = f + opt.smoothing * ca.sumsqr(ca.diff(U, 1, 1)) / p.max_motor_thrust**2

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from slung_plan.model import SystemParams, link_offset, quad_offset
-from slung_plan.ocp import Options, Solution, manifold_drift, tension_function
+from slung_plan.ocp import Options, Solution, manifold_drift, rk4_function, tension_function
 from slung_plan.warm_start import node_times
 
 
@@ -40,6 +40,14 @@ def tensions_and_accelerations(p: SystemParams, sol: Solution) -> tuple[np.ndarr
     g = tension_function(p).map(len(sol.motors))
     tension, acc = g(sol.states[:-1].T, sol.motors.T)
     return np.array(tension).T, np.array(acc).T
+
+
+def step_tensions(p: SystemParams, sol: Solution, opt: Options) -> np.ndarray:
+    """Link tensions [N] at the start of every RK4 step of every interval (M · rk4_steps, n),
+    each with its interval's thrusts: what the lap's cables carry between the nodes too."""
+    dt = np.diff(node_times(sol.durations, opt.intervals))
+    _, tension = rk4_function(p, opt.rk4_steps).map(len(sol.motors))(sol.states[:-1].T, sol.motors.T, dt)
+    return np.array(tension).T.reshape(-1, p.n)
 
 
 def project_state(p: SystemParams, x: np.ndarray) -> np.ndarray:
@@ -88,6 +96,7 @@ def rust_replay_defect(dynamics: Any, sol: Solution, opt: Options, refine: int =
 def summary(dynamics: Any, p: SystemParams, sol: Solution, opt: Options) -> dict:
     """The solve's numbers: lap time, solver status, violation, tensions, accelerations."""
     tension, acc = tensions_and_accelerations(p, sol)
+    steps = step_tensions(p, sol, opt)
     return {
         "lap_time_s": sol.lap_time_s,
         "phase_times_s": sol.durations.tolist(),
@@ -100,6 +109,8 @@ def summary(dynamics: Any, p: SystemParams, sol: Solution, opt: Options) -> dict
             "setup_time_s": sol.setup_time_s,
         },
         "link_tension_n": {"min": float(tension.min()), "max": float(tension.max())},
+        "link_tension_steps_n": {"min": float(steps.min()), "max": float(steps.max()),
+                                 "at": opt.tension_at},
         "payload_acceleration_max_mps2": float(np.linalg.norm(acc, axis=1).max()),
         "manifold_drift": manifold_drift(p, sol.states),
         "rust_replay_defect": rust_replay_defect(dynamics, sol, opt),

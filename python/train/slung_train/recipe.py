@@ -45,6 +45,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from slung_train import binary
 from slung_train.checkpoint import atomic_write_text
 from slung_train.train import cli as train_cli
 
@@ -76,18 +77,11 @@ def checkpoint(out: Path, stage: str, it: int) -> Path:
 
 
 def slung_binary() -> str:
-    """The `slung` binary: `$SLUNG_BIN`, else the release build in the cargo target dir."""
-    explicit = os.environ.get("SLUNG_BIN")
-    if explicit:
-        return explicit
-    target = os.environ.get("CARGO_TARGET_DIR", str(Path.home() / ".cache" / "slung" / "target"))
-    candidate = Path(target) / "release" / "slung"
-    if candidate.exists():
-        return str(candidate)
-    found = shutil.which("slung")
-    if found:
-        return found
-    raise SystemExit(f"no slung binary: build it (cargo build --release) or set SLUNG_BIN (looked at {candidate})")
+    """The `slung` binary (`slung_train.binary.find`); exits naming where it looked."""
+    try:
+        return str(binary.find())
+    except binary.BinaryNotFound as e:
+        raise SystemExit(str(e)) from None
 
 
 def _summarize_eval(rep: dict[str, Any]) -> dict[str, Any]:

@@ -20,26 +20,19 @@ import argparse
 import json
 import os
 import re
-import shutil
 import subprocess
 from pathlib import Path
 from typing import Any
 
+from slung_train import binary
 from slung_train.export import export_checkpoint
 
 
 def _slung_binary(explicit: str | None) -> str:
-    explicit = explicit or os.environ.get("SLUNG_BIN")
-    if explicit:
-        return explicit
-    target = os.environ.get("CARGO_TARGET_DIR", str(Path.home() / ".cache" / "slung" / "target"))
-    candidate = Path(target) / "release" / "slung"
-    if candidate.exists():
-        return str(candidate)
-    found = shutil.which("slung")
-    if found:
-        return found
-    raise SystemExit(f"no slung binary: build it (cargo build --release -p slung-cli) or pass --slung (looked at {candidate})")
+    try:
+        return str(binary.find(explicit))
+    except binary.BinaryNotFound as e:
+        raise SystemExit(str(e)) from None
 
 
 def _checkpoints(run: Path, every: int, start: int) -> list[tuple[int, Path]]:

@@ -10,7 +10,7 @@ mod bound;
 mod hover;
 mod physics;
 mod race;
-mod report;
+pub(crate) mod report;
 mod stats;
 
 use std::path::{Path, PathBuf};

@@ -55,9 +55,15 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
     }
 }
 
-/// The index page for `summary` (the summary JSON's value), the drawn sections and, for race
-/// (`race`), the lap-time and gate-margin figures.
-pub fn index_html(title: &str, summary: &Value, sections: &[Section<'_>], race: bool) -> String {
+/// The index page for `summary` (the summary JSON's value), the drawn sections and, where
+/// written, the lap-time (`laps`) and gate-margin (`margins`) figures.
+pub fn index_html(
+    title: &str,
+    summary: &Value,
+    sections: &[Section<'_>],
+    laps: bool,
+    margins: bool,
+) -> String {
     let mut h = String::new();
     let t = html_escape(title);
     let _ = write!(
@@ -82,11 +88,15 @@ figure{{margin:12px 0}}.scroll{{overflow-x:auto}}</style></head><body>\n<h1>slun
         );
     }
     h.push_str("</table>\n");
-    if race {
+    if laps {
         h.push_str(
             "<h2>Lap times, all episodes</h2>\n<figure><a href=\"lap_times.svg\">\
-<img src=\"lap_times.png\" alt=\"lap-time histogram\"></a></figure>\n\
-<h2>Margin to the gate frames, all passages</h2>\n<figure><a href=\"gate_margins.svg\">\
+<img src=\"lap_times.png\" alt=\"lap-time histogram\"></a></figure>\n",
+        );
+    }
+    if margins {
+        h.push_str(
+            "<h2>Margin to the gate frames, all passages</h2>\n<figure><a href=\"gate_margins.svg\">\
 <img src=\"gate_margins.png\" alt=\"payload margin to the frame per gate\"></a></figure>\n",
         );
     }
@@ -148,7 +158,7 @@ mod tests {
         assert!(rows.contains(&("first_lap_s.best".into(), "5.847".into())));
         assert!(rows.contains(&("first_lap_s.median".into(), "-".into())));
         assert!(rows.iter().all(|(k, _)| !k.starts_with("per_episode")));
-        let page = index_html("race3 <x>", &v, &[], true);
+        let page = index_html("race3 <x>", &v, &[], true, true);
         assert!(page.contains("race3 &lt;x&gt;") && page.contains("6.100 6.250"));
         assert!(page.contains("href=\"replay.html\""));
     }

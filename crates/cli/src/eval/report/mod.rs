@@ -15,5 +15,7 @@ mod replay;
 mod write;
 
 pub use figures::{GateMargins, LapTimes};
-pub use record::{Recorder, Recording};
+pub use record::{
+    EpisodeTrace, GatePassage, PayloadSample, QuadSample, Recorder, Recording, Sample, Scene,
+};
 pub use write::{write_report, ReportInput};

@@ -178,7 +178,14 @@ pub fn write_report(dir: &Path, input: &ReportInput<'_>) -> Result<()> {
     };
     crate::write_atomic(
         &dir.join("index.html"),
-        index_html(&title, &summary, &sections, input.laps.is_some()).as_bytes(),
+        index_html(
+            &title,
+            &summary,
+            &sections,
+            input.laps.is_some(),
+            input.gate_margins.is_some(),
+        )
+        .as_bytes(),
     )?;
     Ok(())
 }
