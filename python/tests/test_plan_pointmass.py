@@ -5,7 +5,7 @@ against a known analytic case and against the hand-written L-BFGS solver's figur
   full thrust up all the way, T = sqrt(2 D / (a_max − g)) (the steps are integrated exactly,
   so any grid holds it), with or without a turn-rate bound (the thrust starts up).
 - race1 (20 intervals a phase, as the hand-written solver's 20 nodes): first and flying laps
-  within 0.5 % of `docs/results/pointmass_race1.json` (`python -m slung_train.pointmass race1
+  within 0.5 % of `docs/results/pointmass_race1.json` (the retired `python -m pointmass_lbfgs race1
   --json …`, no turn-rate bound) and the first lap with `--max-turn-rate 11.3` within 0.5 % of
   `docs/results/plan/pm_race1.json`; IPOPT may be a little faster (a better optimum), not slower.
 - The flying lap is periodic and starts on gate 1; the turn-rate bound holds; the CLI's JSON
@@ -56,6 +56,16 @@ def test_straight_up_is_full_thrust(turn: float | None) -> None:
     assert abs(sol.lap_time_s - want) < 1e-6 * want, (sol.lap_time_s, want)
     acc = pointmass.thrust_acc(sol, turn is not None)
     np.testing.assert_allclose(acc, np.tile([0.0, 0.0, pm.a_max], (len(acc), 1)), atol=1e-4)
+
+
+def test_thrust_scale_scales_the_bound() -> None:
+    """`--thrust-scale 0.9`: the straight climb at 0.9 a_max, T = sqrt(2 D / (0.9 a_max − g))."""
+    full = _pm("race1")
+    pm = pointmass.PointMass.of(params_of(slung.Dynamics("race1")), 0.9)
+    assert pm.a_max == pytest.approx(0.9 * full.a_max)
+    sol, _ = pointmass.plan(pm, vertical_track(5.0), ocp.Options(intervals=4), 5.0)
+    assert sol.success, sol.status
+    assert sol.lap_time_s == pytest.approx(np.sqrt(10.0 / (0.9 * full.a_max - full.gravity)), rel=1e-6)
 
 
 def _solve(task: str, lap: str, turn: float | None) -> ocp.Solution:

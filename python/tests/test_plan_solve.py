@@ -180,6 +180,9 @@ def test_flying_lap_replays_in_slung_sim(flying: dict, tmp_path: Path) -> None:
     (["--model", "pointmass", "--cables"], "only with --model full"),
     (["--max-turn-rate", "11.3"], "only with --model pointmass"),
     (["--model", "pointmass", "--max-turn-rate", "-1"], "must be finite and > 0"),
+    (["--thrust-scale", "0.9"], "only with --model pointmass"),
+    (["--model", "pointmass", "--thrust-scale", "1.5"], "must be in (0, 1]"),
+    (["--model", "pointmass", "--tension-at", "steps"], "only with --model full"),
     (["--lap", "second"], "invalid choice"),
     (["--model", "rigid"], "invalid choice"),
 ])
@@ -196,3 +199,16 @@ def test_pointmass_file_without_the_lap_is_refused(tmp_path: Path) -> None:
     done = subprocess.run([sys.executable, "-m", "slung_plan", *args, "--lap", "flying", "--pointmass", str(path)],
                           cwd=REPO, capture_output=True, text=True, timeout=60)
     assert done.returncode != 0 and "has no `flying` lap" in done.stderr, done.stderr[-2000:]
+
+
+def test_the_default_warm_start_is_the_point_mass_on_this_solver(tmp_path: Path) -> None:
+    """Without `--pointmass` or `--no-pointmass` the warm start is solved first by
+    `slung_plan.pointmass` (no torch, no hand-written solver), and the full lap converges."""
+    args = [a for a in SHORT if a != "--no-pointmass"] + ["--json", str(tmp_path / "plan.json")]
+    code = ("import sys; from slung_plan import cli; rc = cli.main(sys.argv[1:]); "
+            "assert 'torch' not in sys.modules and 'slung_train' not in sys.modules, 'imported the old solver'; "
+            "sys.exit(rc)")
+    done = subprocess.run([sys.executable, "-c", code, *args], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads((tmp_path / "plan.json").read_text())
+    assert result["solver"]["success"] and 1.5 < result["lap_time_s"] < 5.0

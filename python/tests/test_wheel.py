@@ -28,7 +28,7 @@ import numpy as np
 import slung, slung_train
 # The training modules import torch (not in this venv): installed beside the package, not imported.
 here = Path(slung_train.__file__).parent
-missing = [m for m in ("train/cli.py", "recipe.py", "gym.py", "pointmass/solver.py") if not (here / m).is_file()]
+missing = [m for m in ("train/cli.py", "recipe.py", "gym.py", "demo.py") if not (here / m).is_file()]
 assert not missing, missing
 env = slung.VecEnv("hover1", num_envs=3, seed=0, mode="eval")
 env.reset()
@@ -62,7 +62,7 @@ def test_wheel_is_abi3_and_holds_both_packages(wheel: Path) -> None:
     assert any(n.startswith("slung/slung.") and n.endswith(".so") for n in names), names
     assert "slung/slung.pyi" in names and "slung/py.typed" in names
     assert "slung_train/__init__.py" in names and "slung_train/train/cli.py" in names
-    assert "slung_train/pointmass/solver.py" in names
+    assert "slung_train/demo.py" in names
     assert not any("__pycache__" in n or n.endswith(".pyc") for n in names), "byte code in the wheel"
 
 

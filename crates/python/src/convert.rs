@@ -110,9 +110,21 @@ pub(crate) fn u32_vector(name: &str, array: &Bound<'_, PyAny>, len: usize) -> Py
 
 /// Rows of a numeric array of shape (K, 3), as f64.
 pub(crate) fn float_rows3(name: &str, array: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
+    Ok(float_rows(name, array, 3)?
+        .into_iter()
+        .map(|r| [r[0], r[1], r[2]])
+        .collect())
+}
+
+/// Rows of a numeric array of shape (K, `width`), as f64; `name` names it in errors.
+pub(crate) fn float_rows(
+    name: &str,
+    array: &Bound<'_, PyAny>,
+    width: usize,
+) -> PyResult<Vec<Vec<f64>>> {
     let Ok(untyped) = array.cast::<PyUntypedArray>() else {
         return Err(PyTypeError::new_err(format!(
-            "{name} must be a float numpy.ndarray of shape (K, 3), got {}",
+            "{name} must be a float numpy.ndarray of shape (K, {width}), got {}",
             type_name(array)
         )));
     };
@@ -124,9 +136,9 @@ pub(crate) fn float_rows3(name: &str, array: &Bound<'_, PyAny>) -> PyResult<Vec<
         )));
     }
     let shape = untyped.shape();
-    if shape.len() != 2 || shape[1] != 3 {
+    if shape.len() != 2 || shape[1] != width {
         return Err(PyValueError::new_err(format!(
-            "{name} must have shape (K, 3), got {}",
+            "{name} must have shape (K, {width}), got {}",
             shape_str(shape)
         )));
     }
@@ -136,7 +148,7 @@ pub(crate) fn float_rows3(name: &str, array: &Bound<'_, PyAny>) -> PyResult<Vec<
         .as_array()
         .rows()
         .into_iter()
-        .map(|r| [r[0], r[1], r[2]])
+        .map(|r| r.to_vec())
         .collect())
 }
 

@@ -232,6 +232,18 @@ impl PyDynamics {
         self.start.as_ref().map(|s| PyArray1::from_slice(py, s))
     }
 
+    /// A `slung sim` scenario's `state` object (JSON text: `payload`, `links`, `quads`; as a
+    /// `slung plan` node's `state`) as the model's flat float64 state (`13 + 13 n` values).
+    /// `ValueError` names a field that is missing, not finite or off its manifold.
+    fn flat_state<'py>(&self, py: Python<'py>, spec: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let spec: slung_dynamics::StateSpec =
+            serde_json::from_str(spec).map_err(|e| value_error(format!("state: {e}")))?;
+        let state = spec
+            .to_state(&self.model)
+            .map_err(|e| value_error(format!("state: {e}")))?;
+        Ok(PyArray1::from_slice(py, state.as_slice()))
+    }
+
     /// The model's parameters, SI units: `gravity` [m/s², along −e3], `payload_mass` [kg],
     /// `payload_inertia` (3×3 rows, payload frame) [kg m²], `quads` (per quad `mass`,
     /// `inertia` (rows, quad body), `link_length` [m], `attachment` [m, payload frame]),

@@ -6,10 +6,13 @@ use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
+use slung_tasks::race::DemoState;
 use slung_tasks::ResetMode;
 use slung_vecenv::{VecEnv as RustVecEnv, VecEnvConfig};
 
-use crate::convert::{f32_actions_into, float_rows3, type_name, u32_vector, view1, view2};
+use crate::convert::{
+    f32_actions_into, float_rows, float_rows3, type_name, u32_vector, view1, view2,
+};
 use crate::guard::{guarded, Poison};
 use crate::snapshot::PySnapshot;
 use crate::task::load_task;
@@ -387,6 +390,35 @@ impl PyVecEnv {
             Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => Err(PyValueError::new_err(e.to_string())),
             Err(msg) => Err(self.poison("set_demo_starts()", msg)),
+        }
+    }
+
+    /// Sets whole-state demonstration starts of training resets (race tasks), replacing any
+    /// set before: from the next step on, an auto-reset starts on a uniformly drawn one with
+    /// probability `fraction`, the state copied and then disturbed as every start is.
+    /// `states` is a float array of shape (K, state_dim) in the model's flat layout (e.g. the
+    /// nodes of a `slung plan` full-model lap, `slung.Dynamics.flat_state`), `next_gates` an
+    /// integer array of shape (K,) of 0-based gate indices. K = 0 with fraction 0 clears them.
+    /// `ValueError` names a state of the wrong length, not finite or off its manifolds.
+    #[pyo3(signature = (states, next_gates, fraction))]
+    fn set_demo_states(
+        &mut self,
+        states: &Bound<'_, PyAny>,
+        next_gates: &Bound<'_, PyAny>,
+        fraction: f64,
+    ) -> PyResult<()> {
+        self.check_usable()?;
+        let rows = float_rows("states", states, self.env.task().state_dim())?;
+        let gates = u32_vector("next_gates", next_gates, rows.len())?;
+        let demos = rows
+            .into_iter()
+            .zip(gates)
+            .map(|(state, next_gate)| DemoState { state, next_gate })
+            .collect();
+        match guarded(|| self.env.set_demo_states(demos, fraction)) {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => Err(PyValueError::new_err(e.to_string())),
+            Err(msg) => Err(self.poison("set_demo_states()", msg)),
         }
     }
 

@@ -4,7 +4,7 @@
 
 use std::ops::Index;
 
-use crate::race::{DemoStart, RaceEpisode};
+use crate::race::{DemoStart, DemoState, RaceEpisode};
 use crate::terms::Crash;
 
 /// Which start distribution `reset` draws from.
@@ -128,11 +128,15 @@ pub struct SavedStates<'a> {
     pub segment: u32,
 }
 
-/// Demonstration starts and how often a training reset uses one.
+/// Demonstration starts and how often a training reset uses one. A demo reset draws uniformly
+/// among `starts` and `states` together (with `states` empty exactly the draw of `starts`
+/// alone).
 #[derive(Debug, Clone, Copy)]
 pub struct DemoStarts<'a> {
-    /// The starts (see [`DemoStart`]).
+    /// The starts on a line (see [`DemoStart`]).
     pub starts: &'a [DemoStart],
+    /// The whole-state starts (see [`DemoState`]).
+    pub states: &'a [DemoState],
     /// Fraction of training resets drawn from them, in [0, 1].
     pub fraction: f64,
 }

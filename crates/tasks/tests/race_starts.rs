@@ -109,6 +109,7 @@ fn training_resets_draw_demo_starts_with_their_fraction() {
     let zero = ResetContext {
         demo: Some(DemoStarts {
             starts: &demos,
+            states: &[],
             fraction: 0.0,
         }),
         ..Default::default()
@@ -116,6 +117,7 @@ fn training_resets_draw_demo_starts_with_their_fraction() {
     let all = ResetContext {
         demo: Some(DemoStarts {
             starts: &demos,
+            states: &[],
             fraction: 1.0,
         }),
         ..Default::default()
@@ -123,6 +125,7 @@ fn training_resets_draw_demo_starts_with_their_fraction() {
     let half = ResetContext {
         demo: Some(DemoStarts {
             starts: &demos,
+            states: &[],
             fraction: 0.5,
         }),
         ..Default::default()
@@ -157,4 +160,76 @@ fn training_resets_draw_demo_starts_with_their_fraction() {
         (70..=130).contains(&on_demo),
         "{on_demo} of 200 on demos at fraction 0.5"
     );
+}
+
+/// Whole-state demo starts (`DemoState`, e.g. the nodes of a planned lap): a training reset on
+/// one copies the state (then the start disturbance) and flies toward its gate; drawn among the
+/// line starts uniformly; bad states are refused by name.
+#[test]
+fn whole_state_demo_starts_copy_the_state() {
+    use slung_tasks::race::{DemoStart, DemoState};
+    use slung_tasks::{DemoStarts, ResetContext};
+    let task = Task::builtin("race3").unwrap();
+    let model = task.model();
+    let gates = task.track().unwrap().len();
+    let mut planned = vec![0.0; task.state_dim()];
+    let mut ep = EpisodeState::default();
+    task.reset_with(
+        ResetMode::Eval,
+        &mut Rng::new(1, 0),
+        &mut planned,
+        &mut ep,
+        &ResetContext::default(),
+    );
+    planned[0] += 3.0; // the payload (and so the whole formation) 3 m along x, moving
+    planned[3] = 7.0;
+    let states = [DemoState::new(model, planned.clone(), 5, gates, "s").unwrap()];
+    let line = [DemoStart::new([9.0, 9.0, 4.0], [0.0; 3], [0.0, 0.0, 1.0], 2, gates, "d").unwrap()];
+    let sd = task.state_dim();
+    let draw = |starts: &[DemoStart], seed| {
+        let ctx = ResetContext {
+            demo: Some(DemoStarts {
+                starts,
+                states: &states,
+                fraction: 1.0,
+            }),
+            ..Default::default()
+        };
+        let (mut s, mut ep) = (vec![0.0; sd], EpisodeState::default());
+        task.reset_with(
+            ResetMode::Train,
+            &mut Rng::new(seed, 0),
+            &mut s,
+            &mut ep,
+            &ctx,
+        );
+        (s, ep)
+    };
+    let (mut on_state, mut on_line) = (0, 0);
+    for seed in 0..100 {
+        let (s, ep) = draw(&[], seed);
+        let p = StateRef::new(&s, model.layout()).payload_position();
+        let want = StateRef::new(&planned, model.layout()).payload_position();
+        assert!(
+            (p - want).length() < 0.2,
+            "disturbed around the planned state"
+        );
+        assert!(StateRef::new(&s, model.layout()).payload_velocity().x > 6.0);
+        assert_eq!(ep.race.next_gate, 5);
+        assert!(!ep.race.from_start);
+        match draw(&line, seed).1.race.next_gate {
+            5 => on_state += 1,
+            2 => on_line += 1,
+            g => panic!("next gate {g}"),
+        }
+    }
+    assert!(on_state > 25 && on_line > 25, "{on_state} / {on_line}");
+    let short = DemoState::new(model, vec![0.0; 5], 0, gates, "demo[3]").unwrap_err();
+    assert!(short.to_string().contains("demo[3]"), "{short}");
+    let mut bent = planned.clone();
+    bent[13] += 0.1; // link 0's direction off the unit sphere
+    let e = DemoState::new(model, bent, 0, gates, "demo[4]").unwrap_err();
+    assert!(e.to_string().contains("link 0"), "{e}");
+    let e = DemoState::new(model, planned, 7, gates, "demo[5]").unwrap_err();
+    assert!(e.to_string().contains("next gate 7"), "{e}");
 }

@@ -1,7 +1,7 @@
 //! [`VecEnv`]: N envs of one task, their buffers, thread pool and start strategies, and the
 //! read and write access to them. Stepping: `step.rs`; snapshots: `snapshot.rs`.
 
-use slung_tasks::race::DemoStart;
+use slung_tasks::race::{DemoStart, DemoState};
 use slung_tasks::{EpisodeState, Task, TaskScratch};
 
 use crate::buffers::Buffers;
@@ -93,7 +93,23 @@ impl VecEnv {
         starts: Vec<DemoStart>,
         fraction: f64,
     ) -> Result<(), EnvError> {
-        self.starts.set_demo(&self.task, starts, fraction)
+        self.starts
+            .set_demo(&self.task, starts, Vec::new(), fraction)
+    }
+
+    /// Sets whole-state demonstration starts (e.g. the nodes of a `slung plan` full-model lap),
+    /// replacing any demo starts set before: from now on a training-mode auto-reset starts on
+    /// a uniformly drawn one of `states` (copied, then the start disturbance; see
+    /// [`slung_tasks::race::DemoState`]) with probability `fraction`. Refused as
+    /// [`VecEnv::set_demo_starts`] is, and for a state of the wrong length, not finite or off
+    /// its manifolds.
+    pub fn set_demo_states(
+        &mut self,
+        states: Vec<DemoState>,
+        fraction: f64,
+    ) -> Result<(), EnvError> {
+        self.starts
+            .set_demo(&self.task, Vec::new(), states, fraction)
     }
 
     /// The demonstration starts' count and fraction, if set.

@@ -192,6 +192,66 @@ fn demo_starts_are_validated_and_used_by_training_resets() {
     assert!(eval_restarts >= 4, "{eval_restarts} eval restarts");
 }
 
+/// Whole-state demo starts: refused by name when malformed; they replace line starts; with
+/// fraction 1 every training auto-reset starts from the state (moved by at most the start
+/// disturbance, the curriculum's included) toward its gate; the same across thread counts.
+#[test]
+fn whole_state_demo_starts_are_validated_and_used_by_training_resets() {
+    use slung_tasks::race::DemoState;
+    let mut race = env("race1", 16, 0, 1);
+    let mut planned = race.state(0).to_vec();
+    planned[0] += 2.0; // the payload (and the formation) 2 m along x, moving at 5 m/s
+    planned[3] = 5.0;
+    let demo = |state: &[f64], next_gate| DemoState {
+        state: state.to_vec(),
+        next_gate,
+    };
+    let e = race
+        .set_demo_states(vec![demo(&planned, 1), demo(&planned[..10], 1)], 0.5)
+        .unwrap_err();
+    assert!(e.to_string().contains("state 1"), "{e}");
+    let mut bent = planned.clone();
+    bent[6] = 2.0; // payload attitude not a unit quaternion
+    let e = race.set_demo_states(vec![demo(&bent, 1)], 0.5).unwrap_err();
+    assert!(e.to_string().contains("payload attitude"), "{e}");
+    let e = race
+        .set_demo_states(vec![demo(&planned, 9)], 0.5)
+        .unwrap_err();
+    assert!(e.to_string().contains("next gate 9"), "{e}");
+    race.set_demo_starts(vec![demo_line(5)], 1.0).unwrap();
+    race.set_demo_states(vec![demo(&planned, 3)], 1.0).unwrap();
+    assert_eq!(
+        race.demo_starts(),
+        Some((1, 1.0)),
+        "the states replace the line"
+    );
+    let mut two = env("race1", 16, 0, 2);
+    two.set_demo_states(vec![demo(&planned, 3)], 1.0).unwrap();
+    let act = vec![-1.0f32; 16 * 4];
+    let mut restarts = 0;
+    for _ in 0..200 {
+        race.step(&act).unwrap();
+        two.step(&act).unwrap();
+        for i in 0..16 {
+            assert_eq!(race.state(i), two.state(i), "thread counts differ");
+            if race.finished(i).is_some() {
+                restarts += 1;
+                let ep = race.episode(i);
+                assert!(!ep.race.from_start && ep.race.next_gate == 3);
+                // race1's start disturbance: 0.1 m, plus the curriculum's 1 m at its level.
+                let reach = 0.1 + 1.0 * race.curriculum_level() + 1e-9;
+                let s = race.state(i);
+                assert!((s[0] - planned[0]).abs() <= reach && s[3] > 3.0, "{s:?}");
+            }
+        }
+    }
+    assert!(restarts >= 16, "{restarts} restarts");
+}
+
+fn demo_line(gate: u32) -> DemoStart {
+    demo(gate)
+}
+
 /// Distributed initialization: a training restart away from the start pose happens only once
 /// an episode has crashed in a segment holding saved states; it restarts in the segment of the
 /// latest crash (the last in env order of the previous steps), from a state saved there (every

@@ -75,6 +75,13 @@ class VecEnv:
         next_gates: npt.NDArray[np.integer],
         fraction: float,
     ) -> None: ...
+    def set_demo_states(
+        self,
+        states: npt.NDArray[np.floating],
+        next_gates: npt.NDArray[np.integer],
+        fraction: float,
+    ) -> None:
+        """Whole-state training starts, (K, state_dim) flat states (e.g. a `slung plan` lap's nodes)."""
     def snapshot(self, i: int) -> Snapshot: ...
     def restore(self, envs: int | Sequence[int], snapshot: Snapshot) -> None: ...
     def take_log(self) -> dict[str, float]: ...
@@ -174,6 +181,8 @@ class Dynamics:
         ``attachment`` [m, payload frame]), ``arm_length`` [m], ``mixer_d`` (arm / √2) [m],
         ``torque_coefficient`` [m], ``max_motor_thrust`` [N], ``rate_gain`` [1/s],
         ``max_body_rate`` [rad/s]."""
+    def flat_state(self, spec: str) -> npt.NDArray[np.float64]:
+        """A scenario's / plan node's `state` object (JSON text) as the flat state."""
     def derivative(
         self, state: npt.ArrayLike, input: npt.ArrayLike, mode: str = "wrench"
     ) -> npt.NDArray[np.float64]:

@@ -3,8 +3,8 @@
 Modules: `model` (the equations of crates/dynamics in CasADi, a second implementation,
 compared with the Rust one through `slung.Dynamics` in python/tests/test_plan_model.py),
 `ocp` (the minimum-time first or flying lap through a race task's gates: multiple shooting,
-IPOPT), `pointmass` (the point mass of `slung_train.pointmass` on the same solver),
-`warm_start` (initial guesses from a point-mass lap of `slung_train.pointmass`), `report`
+IPOPT), `pointmass` (the point mass on the same solver),
+`warm_start` (initial guesses from a point-mass lap), `report`
 (tensions, accelerations, a replay through the Rust model, the JSON nodes) and `cli`
 (`python -m slung_plan TASK`).
 """

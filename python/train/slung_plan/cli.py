@@ -7,11 +7,13 @@ lap of a race task, of the full model or of the point mass.
     slung plan --task race1 --model pointmass --lap flying --intervals 20 --json out.json
 
 `--model full` (default, `slung_plan.ocp`): the warm start is a point-mass lap (`--pointmass
-FILE`: a `python -m slung_train.pointmass --json` result, or a `--model pointmass` one, holding
-the lap asked for, `laps.first` or `laps.flying`), else one is solved here (needs torch), else
+FILE`: a `--model pointmass --json` result, or one of the retired hand-written solver's,
+holding the lap asked for, `laps.first` or `laps.flying`), else one is solved here first (the
+point mass on this solver, its thrust turning at most 11.3 rad/s, 20 intervals a phase), else
 (`--no-pointmass`) straight lines through the gate centres. `--model pointmass`
 (`slung_plan.pointmass`): the point mass on the same grid, from straight lines
-(`--speed`), optionally with `--max-turn-rate`. Exit code 0 only when IPOPT reports success; a
+(`--speed`), optionally with `--max-turn-rate` and `--thrust-scale` (a demo line flown below
+the full thrust; its `laps` are training demo starts: `python -m slung_train.train --demo`). Exit code 0 only when IPOPT reports success; a
 solve that did not converge says so (its status, on stderr too) and reports no lap time
 (`lap_time_s` null; the unconverged iterate's in `unconverged_lap_time_s`). The JSON has
 `"lap"` ("first" or "flying") and `"model"` ("full" or "pointmass").
@@ -32,9 +34,16 @@ from slung_plan import ocp, pointmass, report, warm_start
 from slung_plan.model import params_of
 
 
-def _pointmass_lap(task: str, path: str | None, margin: float, lap: str) -> dict:
-    """The `lap` ("first" or "flying") of a point-mass result file, or one solved now by
-    slung_train.pointmass."""
+#: The warm start's bound on how fast the point mass's thrust turns [rad/s]: 8 rad/s about
+#: both tilt axes at once (8√2).
+WARM_START_TURN_RATE = 11.3
+
+
+def _pointmass_lap(dyn: slung.Dynamics, task: str, path: str | None, opt: ocp.Options) -> dict:
+    """The `opt.lap` ("first" or "flying") of a point-mass result file, or one solved now by
+    the point mass on this solver (`slung_plan.pointmass`, the thrust direction turning at
+    most 11.3 rad/s, 20 intervals a phase, the same margin)."""
+    lap = opt.lap
     if path is not None:
         try:
             with open(path) as f:
@@ -43,13 +52,16 @@ def _pointmass_lap(task: str, path: str | None, margin: float, lap: str) -> dict
             raise SystemExit(f"--pointmass {path}: not a point-mass result with `laps` ({e!r})") from None
         if lap not in laps:
             raise SystemExit(f"--pointmass {path}: has no `{lap}` lap (has: {', '.join(laps) or 'none'}); solve "
-                             f"one with `python -m slung_train.pointmass {task} --lap {lap} --max-turn-rate 11.3 "
-                             f"--json FILE`")
+                             f"one with `slung plan --task {task} --model pointmass --lap {lap} --max-turn-rate 11.3 "
+                             f"--intervals 20 --json FILE`")
         return laps[lap]
-    from slung_train import pointmass as handwritten  # torch: only when no file is given
-
-    argv = [task, "--lap", lap, "--max-turn-rate", "11.3", "--margin", str(margin)]
-    return handwritten.main(argv)["laps"][lap]
+    pm = pointmass.PointMass.of(params_of(dyn))
+    pm_opt = ocp.Options(intervals=20, lap=lap, margin=opt.margin, max_turn_rate=WARM_START_TURN_RATE)
+    sol, _ = pointmass.plan(pm, dyn.track, pm_opt, 5.0)
+    if not sol.success:
+        raise SystemExit(f"the point-mass warm start did not converge ({sol.status}); pass --pointmass FILE "
+                         "or --no-pointmass")
+    return pointmass.result(pm, dyn.track, sol, pm_opt)["laps"][lap]
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -58,9 +70,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--lap", choices=list(ocp.LAPS), default="first",
                    help="first lap from the nominal start at rest, or the flying (periodic) lap from gate 1 to gate 1")
     p.add_argument("--model", choices=["full", "pointmass"], default="full",
-                   help="the full model (payload, links, quads) or the point mass of slung_train.pointmass")
+                   help="the full model (payload, links, quads) or the point mass (the system's mass and summed thrust, no attitude)")
     p.add_argument("--max-turn-rate", type=float, default=None, metavar="RAD_S",
                    help="point mass only: bound how fast the thrust direction turns [rad/s]")
+    p.add_argument("--thrust-scale", type=float, default=1.0, metavar="S",
+                   help="point mass only: its thrust bound is S times the system's (0 < S <= 1)")
     p.add_argument("--intervals", type=int, default=10, help="shooting intervals per gate-to-gate phase")
     p.add_argument("--rk4-steps", type=int, default=4, help="RK4 steps per interval")
     p.add_argument("--margin", type=float, default=0.0, help="shrink every opening by M [m] per side")
@@ -100,8 +114,12 @@ def _check(args: argparse.Namespace) -> None:
         w = args.max_turn_rate
         if w is not None and not (np.isfinite(w) and w > 0):
             raise SystemExit(f"--max-turn-rate must be finite and > 0, got {w}")
+        if not 0.0 < args.thrust_scale <= 1.0:
+            raise SystemExit(f"--thrust-scale must be in (0, 1], got {args.thrust_scale}")
     elif args.max_turn_rate is not None:
         raise SystemExit("--max-turn-rate: only with --model pointmass (the full model's body rates are bounded)")
+    elif args.thrust_scale != 1.0:
+        raise SystemExit("--thrust-scale: only with --model pointmass (the full model flies its motors' limits)")
 
 
 def _options(args: argparse.Namespace) -> ocp.Options:
@@ -121,7 +139,7 @@ def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> So
     if args.no_pointmass:
         guess = warm_start.straight_lines(p, start, ocp.gates_of(dyn.track), args.intervals, args.speed, args.lap)
     else:
-        lap = _pointmass_lap(args.task, args.pointmass, args.margin, args.lap)
+        lap = _pointmass_lap(dyn, args.task, args.pointmass, opt)
         guess = warm_start.from_pointmass(p, start, lap, args.intervals, args.time_scale, args.lap)
     prob = ocp.build(p, dyn.track, start, opt)
     sol = ocp.solve(prob, guess, opt)
@@ -131,7 +149,7 @@ def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> So
 
 def _pointmass(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> Solved:
     """Solves the point mass's lap: (the result without nodes, the solution, the nodes' maker)."""
-    pm = pointmass.PointMass.of(params_of(dyn))
+    pm = pointmass.PointMass.of(params_of(dyn), args.thrust_scale)
     sol, free = pointmass.plan(pm, dyn.track, opt, args.speed)
     out = pointmass.result(pm, dyn.track, sol, opt)
     nodes = out.pop("nodes")

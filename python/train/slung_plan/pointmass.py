@@ -1,4 +1,5 @@
-"""Minimum-time laps of the point mass of `slung_train.pointmass`, by CasADi and IPOPT on the
+"""Minimum-time laps of the point mass (as the retired hand-written solver had it,
+`experiments/tools/pointmass_lbfgs`), by CasADi and IPOPT on the
 same grid and gate constraints as the full model (`slung_plan.ocp`).
 
 The point mass: the task's total mass m = m0 + Σ m_i [kg], the sum of its quads' thrust limits
@@ -11,7 +12,7 @@ v += (a − g e3) h).
 With `max_turn_rate` W [rad/s] the control is instead the thrust acceleration's magnitude
 s ∈ [0, a_max] and its direction d (|d| = 1), and the direction turns by at most W h between
 consecutive intervals (h the later interval's length): d_j · d_{j−1} ≥ cos(W h_j), with d_{−1}
-= e3 on the first lap (the thrust starts pointing up, as `slung_train.pointmass` does) and
+= e3 on the first lap (the thrust starts pointing up, as the hand-written solver had it) and
 d_{−1} = d_{M−1} on the flying lap (periodic); phases are then at most `intervals` π / W long
 so that W h ≤ π. A turn-rate solve starts from the free solve's solution.
 
@@ -22,7 +23,7 @@ opening shrunk by `margin`, moving forward through it; the position stays in the
 every node. Objective: the lap time.
 
 The JSON's nodes carry only the point mass's position, velocity and thrust (acceleration
-[m/s²] and force [N]); `laps` repeats the lap in the format of `slung_train.pointmass --json`
+[m/s²] and force [N]); `laps` repeats the lap in the format of the hand-written solver's `--json`
 (passages, trajectory samples), so the file can warm-start the full model (`--pointmass`).
 """
 
@@ -50,8 +51,9 @@ class PointMass:
     gravity: float
 
     @classmethod
-    def of(cls, p: SystemParams) -> "PointMass":
-        return cls(p.total_mass, 4 * p.n * p.max_motor_thrust / p.total_mass, p.gravity)
+    def of(cls, p: SystemParams, thrust_scale: float = 1.0) -> "PointMass":
+        """The point mass of system `p`, its thrust bound `thrust_scale` times the quads' sum."""
+        return cls(p.total_mass, thrust_scale * 4 * p.n * p.max_motor_thrust / p.total_mass, p.gravity)
 
     @property
     def thrust_to_weight(self) -> float:

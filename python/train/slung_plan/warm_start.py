@@ -1,6 +1,6 @@
 """Initial guesses for the full-model lap (`slung_plan.ocp`) from a point-mass lap.
 
-The point-mass solver (`slung_train.pointmass`, the `laps.first` entry of its `--json`) gives
+A point-mass lap (`slung plan --model pointmass`, the `laps.first` entry of its `--json`) gives
 the payload's line: node times, positions [m, world], velocities [m/s] and thrust accelerations
 [m/s², world], and the time at which each gate is passed. The guess puts the payload on that
 line at every node of the full model's grid, keeps the payload's attitude, and tilts the whole
@@ -98,7 +98,7 @@ def from_pointmass(
     kind: str = "first",
 ) -> Guess:
     """The guess from a point-mass lap (`laps.first` or, with `kind = "flying"`, `laps.flying`
-    of `slung_train.pointmass --json`) on a grid of `intervals` intervals per gate-to-gate
+    of a point-mass `--json`) on a grid of `intervals` intervals per gate-to-gate
     phase, its times stretched by `time_scale`."""
     passes = np.array([q["time_s"] for q in lap["passages"]])
     durations = np.diff(np.concatenate([[0.0], passes])) * time_scale

@@ -1,4 +1,4 @@
-"""Writes a race task with a reference line: the point-mass line of `slung_train.pointmass --json`.
+"""Writes a race task with a reference line: the point-mass line of a point-mass result (`slung plan --model pointmass --json`).
 
     python -m slung_train.reference experiments/results/pointmass_race3_demo.json policies/recipes/race3/cont2.toml \\
         --weight 0.05 --tube 0.3 --out experiments/configs/race3_ref.toml
@@ -20,7 +20,7 @@ import sys
 import tomllib
 
 import slung
-from slung_train.pointmass import load_demo_starts
+from slung_train.demo import load_demo_starts
 
 
 def reference_lines(pointmass_json: str, laps: tuple[str, ...]) -> list[list[list[float]]]:
@@ -46,7 +46,7 @@ def reference_toml(lines: list[list[list[float]]], weight: float, tube: float) -
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m slung_train.reference", description=__doc__.split("\n\n")[0])
-    p.add_argument("pointmass_json", help="a `python -m slung_train.pointmass --json` result (with trajectories)")
+    p.add_argument("pointmass_json", help="a point-mass result with trajectories (`slung plan --model pointmass --json`)")
     p.add_argument("base", help="the race task TOML to extend")
     p.add_argument("--weight", type=float, required=True, help="reward per control step per metre outside the tube")
     p.add_argument("--tube", type=float, required=True, help="tube radius [m]")

@@ -43,6 +43,6 @@ pub use progress::{
     gate_event, gate_event_with_margin, GateEvent, RaceEpisode, StepProgress, SubstepTime,
 };
 pub use reference::{ReferenceConfig, ReferenceIndex};
-pub use start::{demo_start, disturb, nominal_start, DemoStart, Disturbance};
+pub use start::{demo_start, disturb, nominal_start, DemoStart, DemoState, Disturbance};
 pub use task::RaceTask;
 pub use track::{Crossing, Gate, GateDefaults, GateSpec, StartPose, Track, TrackSpec};

@@ -131,6 +131,70 @@ impl DemoStart {
     }
 }
 
+/// A demonstration start given as a whole state of the model (e.g. a node of a `slung plan`
+/// full-model lap: payload, links and quads exactly as planned), and the gate to pass next.
+/// Training resets built from it copy the state, then apply the start disturbance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemoState {
+    /// The flat state (`13 + 13 n` values, the model's layout; world frame, SI units).
+    pub state: Vec<f64>,
+    /// The gate to pass next (0-based, in passing order).
+    pub next_gate: u32,
+}
+
+impl DemoState {
+    /// Validates a whole-state demonstration start for `model` and a track of `gates` gates:
+    /// the layout's length, finite values, unit quaternions and link directions and link
+    /// angular velocities perpendicular to their links (within 1e-6; then made exact by
+    /// [`slung_dynamics::project`]), `next_gate < gates`. `field` names the start in errors.
+    pub fn new(
+        model: &Model,
+        state: Vec<f64>,
+        next_gate: u32,
+        gates: usize,
+        field: &str,
+    ) -> Result<Self, crate::TaskError> {
+        let mut s = slung_dynamics::State::from_flat(model, state)
+            .map_err(|e| crate::TaskError::invalid(field, e.to_string()))?;
+        let v = s.view();
+        let off_unit = |x: f64| (x - 1.0).abs() > 1e-6;
+        if off_unit(v.payload_attitude().length()) {
+            return Err(crate::TaskError::invalid(
+                field,
+                "payload attitude is not a unit quaternion",
+            ));
+        }
+        for i in 0..model.n() {
+            let q = v.link_direction(i);
+            if off_unit(q.length()) || q.dot(v.link_angular_velocity(i)).abs() > 1e-6 {
+                return Err(crate::TaskError::invalid(
+                    field,
+                    format!(
+                        "link {i}: direction not unit or angular velocity not perpendicular to it"
+                    ),
+                ));
+            }
+            if off_unit(v.quad_attitude(i).length()) {
+                return Err(crate::TaskError::invalid(
+                    field,
+                    format!("quad {i}: attitude is not a unit quaternion"),
+                ));
+            }
+        }
+        if next_gate as usize >= gates {
+            return Err(crate::TaskError::invalid(
+                field,
+                format!("next gate {next_gate} is not a gate of a {gates}-gate track (0-based)"),
+            ));
+        }
+        slung_dynamics::project(model, s.as_mut_slice());
+        Ok(Self {
+            state: s.as_slice().to_vec(),
+            next_gate,
+        })
+    }
+}
+
 /// A start on a demonstration line: the nominal start's configuration (links in the hover
 /// cone, quads in their hover attitudes, start yaw) moved to the demo's payload position,
 /// tilted by the shortest rotation from +z to its thrust direction, and translating rigidly

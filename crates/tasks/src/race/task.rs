@@ -100,12 +100,22 @@ impl RaceTask {
         }
         if let Some(demos) = ctx
             .demo
-            .filter(|d| !d.starts.is_empty() && d.fraction > 0.0)
+            .filter(|d| d.starts.len() + d.states.len() > 0 && d.fraction > 0.0)
         {
             if mode == ResetMode::Train && rng.unit() < demos.fraction {
-                let demo = &demos.starts[rng.below(demos.starts.len())];
-                start::demo_start(&rc.start, track, model, demo, state);
-                ep.race.next_gate = demo.next_gate % track.len() as u32;
+                let k = rng.below(demos.starts.len() + demos.states.len());
+                let next = match demos.starts.get(k) {
+                    Some(demo) => {
+                        start::demo_start(&rc.start, track, model, demo, state);
+                        demo.next_gate
+                    }
+                    None => {
+                        let demo = &demos.states[k - demos.starts.len()];
+                        state.copy_from_slice(&demo.state);
+                        demo.next_gate
+                    }
+                };
+                ep.race.next_gate = next % track.len() as u32;
                 ep.race.from_start = false;
                 start::disturb(model, d, rng, state);
                 return;

@@ -1,7 +1,7 @@
 //! Demonstration starts: training resets on states of a reference line (a reverse
 //! curriculum), set from outside the env.
 
-use slung_tasks::race::DemoStart;
+use slung_tasks::race::{DemoStart, DemoState};
 use slung_tasks::Task;
 
 use crate::EnvError;
@@ -12,6 +12,7 @@ use crate::EnvError;
 #[derive(Debug, Clone)]
 pub(crate) struct DemoStarts {
     starts: Vec<DemoStart>,
+    states: Vec<DemoState>,
     fraction: f64,
 }
 
@@ -20,8 +21,15 @@ impl DemoStarts {
     /// [0, 1], each start is finite with a non-zero thrust direction and a gate of the track
     /// as next gate (checked whether or not it was built with `DemoStart::new`; its thrust
     /// direction is normalized), and the list is non-empty when `fraction > 0`. An empty list
-    /// (with fraction 0) gives `None`: no demo starts.
-    pub fn new(task: &Task, starts: &[DemoStart], fraction: f64) -> Result<Option<Self>, EnvError> {
+    /// (with fraction 0) gives `None`: no demo starts. Whole-state starts `states` are
+    /// checked again (`DemoState::new`: the model's layout, finite, on the manifolds, the
+    /// gate of the track).
+    pub fn new(
+        task: &Task,
+        starts: &[DemoStart],
+        states: Vec<DemoState>,
+        fraction: f64,
+    ) -> Result<Option<Self>, EnvError> {
         let Some(track) = task.track() else {
             return Err(EnvError::Config {
                 field: "demo_starts",
@@ -52,7 +60,24 @@ impl DemoStarts {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        if starts.is_empty() {
+        let states = states
+            .into_iter()
+            .enumerate()
+            .map(|(k, d)| {
+                DemoState::new(
+                    task.model(),
+                    d.state,
+                    d.next_gate,
+                    track.len(),
+                    &format!("state {k}"),
+                )
+                .map_err(|e| EnvError::Config {
+                    field: "demo_states",
+                    reason: e.to_string(),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        if starts.is_empty() && states.is_empty() {
             if fraction > 0.0 {
                 return Err(EnvError::Config {
                     field: "demo_starts",
@@ -61,20 +86,25 @@ impl DemoStarts {
             }
             return Ok(None);
         }
-        Ok(Some(Self { starts, fraction }))
+        Ok(Some(Self {
+            starts,
+            states,
+            fraction,
+        }))
     }
 
     /// The starts and fraction as a `ResetContext` carries them.
     pub fn context(&self) -> slung_tasks::DemoStarts<'_> {
         slung_tasks::DemoStarts {
             starts: &self.starts,
+            states: &self.states,
             fraction: self.fraction,
         }
     }
 
-    /// Number of starts (≥ 1).
+    /// Number of starts, line and whole-state (≥ 1).
     pub fn len(&self) -> usize {
-        self.starts.len()
+        self.starts.len() + self.states.len()
     }
 
     /// Fraction of training resets drawn from them, in [0, 1].

@@ -1,6 +1,6 @@
 //! [`TrainingStarts`]: the three start strategies behind one small interface.
 
-use slung_tasks::race::DemoStart;
+use slung_tasks::race::{DemoStart, DemoState};
 use slung_tasks::{ResetContext, Task};
 
 use super::curriculum::Curriculum;
@@ -75,9 +75,10 @@ impl TrainingStarts {
         &mut self,
         task: &Task,
         starts: Vec<DemoStart>,
+        states: Vec<DemoState>,
         fraction: f64,
     ) -> Result<(), EnvError> {
-        self.demo = DemoStarts::new(task, &starts, fraction)?;
+        self.demo = DemoStarts::new(task, &starts, states, fraction)?;
         Ok(())
     }
 

@@ -151,9 +151,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--demo",
         default=None,
-        metavar="POINTMASS_JSON",
-        help="reverse curriculum from a reference line: a `python -m slung_train.pointmass --json` result whose "
-        "trajectory samples become training starts (race tasks; see --demo-fraction, --demo-laps)",
+        metavar="LAP_JSON",
+        help="reverse curriculum from a reference lap: a point-mass result (`slung plan --model pointmass "
+        "--json`) whose trajectory samples become training starts, or a "
+        "`slung plan` full-model result whose nodes (whole states) do (race tasks; see --demo-fraction, "
+        "--demo-laps for point-mass files)",
     )
     p.add_argument("--demo-fraction", type=float, default=0.25,
                    help="fraction of training resets that start on a demo sample (with --demo)")

@@ -250,27 +250,25 @@ class SlungRunner(OnPolicyRunner):
         self.logger.save_model(path, self.current_learning_iteration)
 
 
-def set_demo_starts(env: SlungVecEnv, args: argparse.Namespace) -> None:
-    """`--demo`: a share `--demo-fraction` of the training resets start on the samples of a
-    point-mass line (`slung_train.pointmass.load_demo_starts`), of the laps `--demo-laps`,
-    flying toward `--demo-gates` (1-based; default all). Exits naming a bad file or option."""
+def set_demo_starts(env: SlungVecEnv, args: argparse.Namespace, task: str) -> None:
+    """`--demo`: a share `--demo-fraction` of the training resets start on the reference lap
+    of `args.demo` (`slung_train.demo.load`): a point-mass line's samples of the laps
+    `--demo-laps`, or a `slung plan` full-model lap's nodes as whole states; flying toward
+    `--demo-gates` (1-based; default all). Exits naming a bad file or option."""
     if not 0.0 <= args.demo_fraction <= 1.0:
         raise SystemExit(f"--demo-fraction must be in [0, 1], got {args.demo_fraction}")
-    from slung_train.pointmass import load_demo_starts
+    from slung_train import demo as demos
 
     try:
-        demo = load_demo_starts(args.demo, tuple(args.demo_laps))
+        demo = demos.load(args.demo, tuple(args.demo_laps), task, tuple(args.overrides or ()))
         if args.demo_gates is not None:
-            keep = np.isin(demo["next_gates"], [g - 1 for g in args.demo_gates])
-            if not keep.any():
-                raise ValueError(f"no sample flies toward gates {args.demo_gates} (1-based)")
-            demo = {k: v[keep] for k, v in demo.items()}
-        env.raw.set_demo_starts(**demo, fraction=args.demo_fraction)
+            demo = demo.keep_gates([g - 1 for g in args.demo_gates])
+        demo.set_on(env.raw, args.demo_fraction)
     except ValueError as e:
         raise SystemExit(f"--demo {args.demo}: {e}") from None
     gates = "" if args.demo_gates is None else f", toward gates {' '.join(map(str, args.demo_gates))}"
-    print(f"demo starts: {len(demo['next_gates'])} samples of {args.demo} ({', '.join(args.demo_laps)}{gates}), "
-          f"{args.demo_fraction:g} of the training resets")
+    what = "planned states" if demo.kind == "states" else f"samples ({', '.join(args.demo_laps)})"
+    print(f"demo starts: {len(demo)} {what} of {args.demo}{gates}, {args.demo_fraction:g} of the training resets")
 
 
 def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
@@ -316,7 +314,7 @@ def _train(args: argparse.Namespace, command: str, progress: IterationProgress, 
 
     env = SlungVecEnv(task, num_envs=args.envs, seed=seed, threads=threads, log_interval=args.steps_per_env, overrides=args.overrides)
     if args.demo:
-        set_demo_starts(env, args)
+        set_demo_starts(env, args, task)
     start.fit_env(env, task, out)
     train_cfg = make_train_cfg(args)
     finetune.network_cfgs(train_cfg, start, args)

@@ -1,19 +1,26 @@
-"""`python -m slung_train.pointmass`: minimum-time point-mass laps, checked against closed forms."""
+"""The retired hand-written point-mass solver (`experiments/tools/pointmass_lbfgs`): minimum-time
+point-mass laps, checked against closed forms. Not in the default test run; from the repository
+root: `python -m pytest experiments/tests` (python/tests' conftest supplies the helpers)."""
 
 from __future__ import annotations
 
 import json
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
 import pytest
-from conftest import REPO, SLUNG_MISSING
+
+sys.path[:0] = [str(Path(__file__).resolve().parents[2] / "python" / "tests"),
+                str(Path(__file__).resolve().parents[1] / "tools")]
+from conftest import REPO, SLUNG_MISSING  # noqa: E402
 
 pytest.importorskip("slung", reason=SLUNG_MISSING)
 
 import slung  # noqa: E402
-from slung_train import pointmass  # noqa: E402
+import pointmass_lbfgs as pointmass  # noqa: E402
 
 # A gate 10 m straight above the start, passed upwards (its x axis rotated onto world +z).
 VERTICAL_TRACK = """

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import torch
 
-from slung_train.pointmass.problem import Problem
+from pointmass_lbfgs.problem import Problem
 
 
 def compare(result: dict, flight: dict) -> dict:

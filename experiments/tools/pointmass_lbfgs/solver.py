@@ -1,4 +1,4 @@
-"""The minimum-time lap of a point mass through a track's gates (see `slung_train.pointmass`):
+"""The minimum-time lap of a point mass through a track's gates (see `pointmass_lbfgs`):
 the controls, their exact integration, the gate penalties and the L-BFGS stages."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import math
 
 import torch
 
-from slung_train.pointmass.problem import Problem
+from pointmass_lbfgs.problem import Problem
 
 
 def _free_thrust(u, a_max):

@@ -1,4 +1,4 @@
-"""The command line of `python -m slung_train.pointmass`: solve the laps, print them, compare a
+"""The command line of `python -m pointmass_lbfgs`: solve the laps, print them, compare a
 flight, write the JSON."""
 
 from __future__ import annotations
@@ -11,17 +11,17 @@ import os
 
 import torch
 
-from slung_train.pointmass.problem import problem_from_task
-from slung_train.pointmass.report import compare, compare_progress
-from slung_train.pointmass.solver import solve
+from pointmass_lbfgs.problem import problem_from_task
+from pointmass_lbfgs.report import compare, compare_progress
+from pointmass_lbfgs.solver import solve
 
 
 def main(argv: list[str] | None = None) -> dict:
     """Runs the command line (`argv`, default `sys.argv[1:]`); returns the result it prints and
     writes with `--json`."""
-    from slung_train import pointmass
+    import pointmass_lbfgs as pointmass
 
-    p = argparse.ArgumentParser(prog="python -m slung_train.pointmass", description=pointmass.__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m pointmass_lbfgs", description=pointmass.__doc__.split("\n\n")[0])
     p.add_argument("task", help="race task: built-in name (race1, race3, ...) or task TOML path")
     p.add_argument("--through", choices=["opening", "centre"], default="opening",
                    help="pass anywhere inside each opening (default) or through its centre")

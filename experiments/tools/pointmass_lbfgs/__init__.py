@@ -1,4 +1,12 @@
-"""Minimum-time laps of a point mass on a race task's track: the bound a policy is measured against.
+"""Retired (session 34, issue 40): the hand-written point-mass solver (penalty method, L-BFGS in
+torch) that gave the project's first lap-time bound and the recipes' demo lines
+(`policies/recipes/race{1,3}/pointmass_demo.json`). The product's point mass is now
+`slung plan --model pointmass` (CasADi + IPOPT, `python/train/slung_plan/pointmass.py`), which
+reproduces these laps within 0.1 % (`python/tests/test_plan_pointmass.py`). Run this one from the
+repository root with `PYTHONPATH=python/train:experiments/tools python -m pointmass_lbfgs …`;
+its tests: `experiments/tests/test_pointmass_lbfgs.py`.
+
+Minimum-time laps of a point mass on a race task's track: the bound a policy is measured against.
 
 The point mass has the task's total mass and the sum of its quads' thrust limits; its thrust may
 point anywhere (no attitude, no rate limit, no payload swing, no drag). It must cross each gate's
@@ -26,19 +34,18 @@ largest remaining violation [m]. A solution is a feasible trajectory up to that 
 time is an upper bound on the optimum of the discretised problem (a local optimum: the problem is
 not convex in the durations).
 
-    python -m slung_train.pointmass race1 --json out.json
-    python -m slung_train.pointmass policies/recipes/race3/opening.toml --through centre
-    python -m slung_train.pointmass race1 --compare experiments/results/flight_race1.json
+    python -m pointmass_lbfgs race1 --json out.json
+    python -m pointmass_lbfgs policies/recipes/race3/opening.toml --through centre
+    python -m pointmass_lbfgs race1 --compare experiments/results/flight_race1.json
 
-Modules: `problem` (the track as tensors), `solver` (the lap's optimisation), `demo` (training
-starts from a solved line), `report` (a flight against the line), `cli` (the command line).
+Modules: `problem` (the track as tensors), `solver` (the lap's optimisation), `report` (a flight against the line), `cli` (the command line).
 """
 
-from slung_train.pointmass.cli import main
-from slung_train.pointmass.demo import load_demo_starts
-from slung_train.pointmass.problem import Problem, problem_from_task
-from slung_train.pointmass.report import compare, compare_progress, distance_to_opening, lap_progress
-from slung_train.pointmass.solver import solve, trajectory
+from pointmass_lbfgs.cli import main
+from slung_train.demo import load_demo_starts
+from pointmass_lbfgs.problem import Problem, problem_from_task
+from pointmass_lbfgs.report import compare, compare_progress, distance_to_opening, lap_progress
+from pointmass_lbfgs.solver import solve, trajectory
 
 __all__ = [
     "Problem",
