@@ -14,7 +14,7 @@ py="${PY:-$HOME/.cache/slung/venv/bin/python}"
 slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"
 out="${OUT:-runs/mppi}"
 critic="${CRITIC:-runs/race3an-03/model_400.pt}"
-export PYTHONPATH="$here/python/train" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+export PYTHONPATH="$here/python/train:$here/experiments/tools" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 plan=(--critic "$critic" --samples 256 --horizon 50 --knot 10 --sigma 0.3 --tail 25 --seconds 14
       --plan-task experiments/configs/race3_cont2_m10.toml)
 first="${1:?first round}"; last="${2:?last round}"
@@ -23,15 +23,15 @@ for ((k = first; k <= last; k++)); do
   [[ -f "$student" ]] || { echo "missing $student" >&2; exit 1; }
   a="$out/r${k}a.npz"; b="$out/r${k}b.npz"
   pids=()
-  [[ -f "$a" ]] || { "$py" -m slung_train.mppi policies/checkpoints/race3n-b_31900.onnx "${plan[@]}" --episodes 16 --seed $((1000 + 10 * k)) \
+  [[ -f "$a" ]] || { "$py" -m mppi policies/checkpoints/race3n-b_31900.onnx "${plan[@]}" --episodes 16 --seed $((1000 + 10 * k)) \
       --student "$student" --policy-share 1.0 --dataset "$a.part.npz" --json "$out/r${k}a.json" > "$out/r${k}a.log" 2>&1 \
       && mv "$a.part.npz" "$a" & pids+=($!); }
-  [[ -f "$b" ]] || { "$py" -m slung_train.mppi "$student" "${plan[@]}" --episodes 8 --seed $((1001 + 10 * k)) \
+  [[ -f "$b" ]] || { "$py" -m mppi "$student" "${plan[@]}" --episodes 8 --seed $((1001 + 10 * k)) \
       --policy-share 0.5 --dataset "$b.part.npz" --json "$out/r${k}b.json" > "$out/r${k}b.log" 2>&1 \
       && mv "$b.part.npz" "$b" & pids+=($!); }
   for p in "${pids[@]}"; do wait "$p"; done
   next="$out/bc$((k + 1)).onnx"
-  "$py" -m slung_train.distill policies/checkpoints/race3n-b_31900.onnx $(ls "$out"/*.npz | grep -v part) --keep-crashed --epochs 40 \
+  "$py" -m distill policies/checkpoints/race3n-b_31900.onnx $(ls "$out"/*.npz | grep -v part) --keep-crashed --epochs 40 \
       --out "$next" > "$out/bc$((k + 1)).log" 2>&1
   "$slung" eval --policy "$next" --episodes 20 --json "$out/bc$((k + 1))_eval.json" | tail -1 | sed "s|^|bc$((k + 1)): |" | tee -a "$out/dagger.log"
 done

@@ -205,12 +205,12 @@ def test_the_trajectory_samples_become_demo_starts(tmp_path):
 
 
 def test_reference_writes_a_loadable_task_around_the_line(tmp_path, capsys):
-    """`python -m slung_train.reference`: the base task plus a `[task.race.reference]` table
+    """`python -m reference` (experiments/tools): the base task plus a `[task.race.reference]` table
     holding the point-mass line; the env then logs the payload's excess distance; refuses a base
     that already has one, and bad arguments."""
     import tomllib
 
-    from slung_train import reference
+    import reference
 
     task = _vertical_task(tmp_path)
     pm = tmp_path / "pm.json"

@@ -12,7 +12,8 @@ from conftest import REPO, SLUNG_MISSING
 slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
 pytest.importorskip("onnx")
 
-from slung_train import es, mppi  # noqa: E402
+from slung_train import es  # noqa: E402
+from slung_train.policy import OnnxPolicy  # noqa: E402
 
 # The PPO race3 policy shipped before the ES stage (72 observations), with the critic of
 # the critic run race3an-03 (scripts/train-policies.sh race3) fitted to it.
@@ -27,7 +28,7 @@ def _task_file(tmp_path, spec: str) -> str:
 
 def test_population_rows_compute_the_policy_with_their_own_weights():
     pop = es.Population(RACE3)
-    pol = mppi.NumpyPolicy(RACE3)
+    pol = OnnxPolicy(RACE3)
     obs = np.random.default_rng(0).normal(size=(3, 5, pop.obs_dim)).astype(np.float32)
     bumped = pop.theta0.copy()
     bumped[-1] += 0.5  # the last action entry's bias
@@ -54,7 +55,7 @@ def test_identical_members_fly_identical_flights_and_a_perturbed_one_does_not(tm
     np.testing.assert_array_equal(f["return"][0], f["return"][2])
     assert not np.array_equal(f["return"][0], f["return"][1])
     # The policy alone, stepped here, from the first start.
-    pol = mppi.NumpyPolicy(RACE3)
+    pol = OnnxPolicy(RACE3)
     plain = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode="eval", auto_reset=False)
     plain.restore(0, starts[0])
     ret = 0.0

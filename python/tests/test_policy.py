@@ -1,6 +1,6 @@
 """`slung_train.policy`: the one Python evaluator of an exported policy, against references that
 do not run it (the Rust runtime, onnx's reference evaluator, a float64 forward from the file's raw
-constants), and the users that run it (`es`, `mppi`, `flight`)."""
+constants), and the users that run it (`es`, `flight`)."""
 
 from __future__ import annotations
 
@@ -125,15 +125,13 @@ def test_members_with_the_policy_weights_compute_it_bit_for_bit():
 
 
 def test_the_former_evaluators_are_this_one():
-    """`es`, `mppi` and `flight` run this evaluator: the same arrays, bit for bit."""
+    """`es` and `flight` run this evaluator: the same arrays, bit for bit."""
     pytest.importorskip("slung")
-    from slung_train import es, flight, mppi
+    from slung_train import es, flight
 
     path = REPO / "policies" / "race3.onnx"
     pol = policy.OnnxPolicy(path)
     obs = _observations(pol.obs_dim, rows=5, seed=3)
-    assert mppi.NumpyPolicy is policy.OnnxPolicy and mppi.NumpyMLP is policy.Mlp
-    np.testing.assert_array_equal(mppi.NumpyPolicy(str(path))(obs), pol(obs))
     pop = es.Population(str(path))
     np.testing.assert_array_equal(pop.act(pop.members(pop.theta0[None]), obs[None])[0], pol(obs))
     assert flight.OnnxPolicy is policy.OnnxPolicy

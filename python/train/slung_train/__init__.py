@@ -4,8 +4,11 @@ Modules: `slung_train.env` (the rsl-rl `VecEnv` adapter), `slung_train.train` (t
 script, ``python -m slung_train.train``: `cli`, `runner`, `finetune`), `slung_train.checkpoint`
 (training checkpoints), `slung_train.export` (ONNX export of a policy or a checkpoint,
 ``python -m slung_train.export``), `slung_train.policy` (the evaluator of an exported
-policy, on `slung.ExactMlp`), `slung_train.onnx_import` (an exported policy back into a checkpoint), and the tools
-`scan`, `flight`, `pointmass`, `reference`, `mppi`, `distill`, `es` (python/README.md).
+policy, on `slung.ExactMlp`), `slung_train.onnx_import` (an exported policy back into a checkpoint),
+`slung_train.demo` (demonstration starts), `slung_train.binary` (the `slung` binary's lookup),
+the recipes (`recipe`, `recipe_file`) and the tools `scan`, `flight`, `es` (python/README.md).
+The research tools (`mppi`, `distill`, `reference`, the retired point-mass solver) are in
+`experiments/tools/`.
 """
 
 __all__ = ["SlungVecEnv"]

@@ -2,7 +2,7 @@
 
 PPO explores with action noise drawn afresh at every control step; at the low noise that keeps
 race3 reliable, it refines the line the policy flies and does not find another (docs/race.md).
-The planner that did find a faster line (`slung_train.mppi`) perturbed whole stretches of the
+The planner that did find a faster line (`mppi`, experiments/tools) perturbed whole stretches of the
 flight coherently. This trainer perturbs the policy's weights instead (OpenAI-ES with antithetic
 pairs): each perturbed copy flies its whole flight differently and consistently, and it is
 scored exactly as it would be evaluated, deterministically, crashes included.

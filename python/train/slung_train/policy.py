@@ -18,9 +18,9 @@ bits on every CPU; numpy's matmul (OpenBLAS picks its kernels by CPU) and ``np.e
 variants by CPU) did not, and the ES stage's search went elsewhere from one machine to the next
 (experiments/results/exact-mlp/).
 
-Users: `OnnxPolicy` is the deterministic policy of a file (the planner `slung_train.mppi`, the
+Users: `OnnxPolicy` is the deterministic policy of a file (the research planner `mppi` of experiments/tools, the
 flight report `slung_train.flight`); `Mlp` also runs a critic read from a checkpoint
-(`slung_train.mppi.load_critic`); `members` / `forward_members` run one set of weights per member
+(`mppi.load_critic`); `members` / `forward_members` run one set of weights per member
 at once (the ES population, `slung_train.es`). All of them are this arithmetic, so a member with
 the policy's own weights computes bit for bit what `OnnxPolicy` does.
 

@@ -1,5 +1,5 @@
 """Distils planned flights into a policy: supervised fitting of an exported actor to the actions
-that `slung_train.mppi` executed.
+that `mppi` (experiments/tools) executed.
 
 The planner flies faster than the policy it plans around, but needs hundreds of rollouts per
 control step; the shipped artifact must be a policy (one ONNX file, run by `slung eval`). This
@@ -23,7 +23,7 @@ previous distilled policy):
   `OUT.pt`, a trainable checkpoint (the fitted actor; the critic of `--critic` if given, else a
   fresh one) for `python -m slung_train.train --resume`.
 
-    python -m slung_train.distill policies/race3.onnx runs/mppi/d0_*.npz --out runs/mppi/bc0.onnx
+    python -m distill policies/race3.onnx runs/mppi/d0_*.npz --out runs/mppi/bc0.onnx
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def load_datasets(paths: list[str], keep_crashed: bool = False, crash_cut_s: flo
         with np.load(p) as d:
             missing = {"obs", "action", "policy_action", "episode", "crashed", "time"} - set(d.files)
             if missing:
-                raise ValueError(f"{p}: not a slung_train.mppi dataset (missing {sorted(missing)})")
+                raise ValueError(f"{p}: not an mppi dataset (missing {sorted(missing)})")
             if danger_only and "nominal_crashed" not in d.files:
                 raise ValueError(f"{p}: has no nominal_crashed (planned before it was recorded); "
                                  "--danger-only needs it")
@@ -233,9 +233,9 @@ def fit(init_onnx: str, data: dict[str, np.ndarray], *, epochs: int, lr: float, 
 
 
 def main(argv: list[str] | None = None) -> dict:
-    ap = argparse.ArgumentParser(prog="python -m slung_train.distill", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m distill", description=__doc__.split("\n\n")[0])
     ap.add_argument("init", help="exported ONNX policy to start from (its task goes into the output)")
-    ap.add_argument("datasets", nargs="+", help="datasets written by `python -m slung_train.mppi --dataset`")
+    ap.add_argument("datasets", nargs="+", help="datasets written by `python -m mppi --dataset`")
     ap.add_argument("--out", required=True, help="ONNX file to write (a .pt checkpoint is written beside it)")
     ap.add_argument("--epochs", type=int, default=30)
     ap.add_argument("--lr", type=float, default=3e-4)
@@ -272,7 +272,7 @@ def main(argv: list[str] | None = None) -> dict:
                                previous_action_noise=args.previous_action_noise)
     infos = ckpt["infos"][INFOS_KEY]
     out = Path(args.out)
-    command = "python -m slung_train.distill " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    command = "python -m distill " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     export_onnx(actor, out, task_spec=infos["task_spec"], task_name=infos["task_name"],
                 iterations=int(infos.get("onnx_iterations", 0)), train_command=command)
     ckpt["actor_state_dict"] = actor.state_dict()

@@ -1,6 +1,6 @@
 """Writes a race task with a reference line: the point-mass line of a point-mass result (`slung plan --model pointmass --json`).
 
-    python -m slung_train.reference experiments/results/pointmass_race3_demo.json policies/recipes/race3/cont2.toml \\
+    python -m reference experiments/results/pointmass_race3_demo.json policies/recipes/race3/cont2.toml \\
         --weight 0.05 --tube 0.3 --out experiments/configs/race3_ref.toml
 
 The output is the base task TOML with a `[task.race.reference]` table appended: every control
@@ -45,7 +45,7 @@ def reference_toml(lines: list[list[list[float]]], weight: float, tube: float) -
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m slung_train.reference", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m reference", description=__doc__.split("\n\n")[0])
     p.add_argument("pointmass_json", help="a point-mass result with trajectories (`slung plan --model pointmass --json`)")
     p.add_argument("base", help="the race task TOML to extend")
     p.add_argument("--weight", type=float, required=True, help="reward per control step per metre outside the tube")

@@ -15,14 +15,14 @@
 # stages ran with the population's actions from numpy (matmul and expm1 kernels chosen by CPU),
 # and since session 28 it runs on slung.ExactMlp (fixed-order float32, the same bits on every
 # CPU: experiments/results/exact-mlp/), so the searches now take other (machine-independent) paths.
-# Usage: [FINAL=80 OUT=runs/es/race3.onnx] scripts/race3-es.sh
+# Usage: [FINAL=80 OUT=runs/es/race3.onnx] experiments/scripts/race3-es.sh
 set -euo pipefail
-here="$(cd "$(dirname "$0")/.." && pwd)"
+here="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$here"
 py="${PY:-$HOME/.cache/slung/venv/bin/python}"
 final="${FINAL:-80}"
 out="${OUT:-runs/es/race3.onnx}"
-export PYTHONPATH="$here/python/train" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+export PYTHONPATH="$here/python/train:$here/experiments/tools" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 es() { "$py" -m slung_train.es "$@" --population 64 --sigma 0.01 --lr 0.001 --objective return --crash-cost 50; }
 long=(--starts 24 --seconds 32 --export-every 5)
 [[ -f runs/es/h/es_550.onnx ]] ||

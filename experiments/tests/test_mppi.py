@@ -1,19 +1,25 @@
-"""`slung_train.mppi` (a sampling planner on the exact simulator) and `slung_train.distill`
+"""`mppi` (experiments/tools: a sampling planner on the exact simulator) and `distill`
 (fitting a policy to the planner's actions), on the PPO race3 policy (`race3n-b` 31900, shipped
 before the ES stage)."""
 
 from __future__ import annotations
 
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, SLUNG_MISSING
+
+sys.path[:0] = [str(Path(__file__).resolve().parents[2] / "python" / "tests"),
+                str(Path(__file__).resolve().parents[1] / "tools")]
+from conftest import REPO, SLUNG_MISSING  # noqa: E402
 
 slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
 pytest.importorskip("onnx")
 
-from slung_train import distill, mppi  # noqa: E402
+import distill  # noqa: E402
+import mppi  # noqa: E402
 from slung_train.onnx_import import read_policy  # noqa: E402
 
 # The PPO race3 policy shipped before the ES stage (72 observations), with the critic of
@@ -175,7 +181,7 @@ def test_planned_dataset_distils_into_a_policy(tmp_path, capsys):
     from slung_train.export import load_checkpoint
 
     actor, infos = load_checkpoint(tmp_path / "bc.pt")
-    assert infos["distill"]["steps"] == 30 and "slung_train.distill" in infos["train_command"]
+    assert infos["distill"]["steps"] == 30 and "python -m distill" in infos["train_command"]
 
 
 def test_danger_only_keeps_the_policy_where_its_own_flight_is_safe(tmp_path):
@@ -203,7 +209,7 @@ def test_danger_only_keeps_the_policy_where_its_own_flight_is_safe(tmp_path):
 def test_distill_refuses_what_is_not_a_dataset(tmp_path):
     bad = tmp_path / "bad.npz"
     np.savez(bad, obs=np.zeros((3, 72), np.float32), action=np.zeros((3, 12), np.float32))
-    with pytest.raises(ValueError, match="not a slung_train.mppi dataset"):
+    with pytest.raises(ValueError, match="not an mppi dataset"):
         distill.load_datasets([str(bad)])
 
 

@@ -15,9 +15,9 @@ What it gives:
 - the planned flight's figures per episode (first lap from rest, flying laps, gates, crash),
   from the eval starts that `slung eval` uses (eval mode, the same seed gives the same starts);
 - with `--dataset`, every visited observation with the executed action and the policy's own,
-  an imitation target for the policy (`slung_train.distill`).
+  an imitation target for the policy (`distill` (experiments/tools)).
 
-    python -m slung_train.mppi policies/race3.onnx --episodes 2 --seconds 8 --json out.json
+    python -m mppi policies/race3.onnx --episodes 2 --seconds 8 --json out.json
 
 The policy runs as a NumPy MLP read from the ONNX file (`slung_train.policy.OnnxPolicy`), the
 graph's arithmetic in float32.
@@ -272,7 +272,7 @@ def plan_episode(planner: Planner, task: str, start, seconds: float, dataset: li
 
 
 def main(argv: list[str] | None = None) -> dict:
-    ap = argparse.ArgumentParser(prog="python -m slung_train.mppi", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m mppi", description=__doc__.split("\n\n")[0])
     ap.add_argument("policy", help="exported ONNX policy (its task is read from the metadata unless --task)")
     ap.add_argument("--task", help="task file or built-in name (default: the policy's own)")
     ap.add_argument("--episodes", type=int, default=2, help="eval starts to fly (episode i = eval episode i)")

@@ -16,9 +16,9 @@
 # datasets so far and evaluated (20 episodes, seed 0). Resumable: a round whose datasets exist
 # is not collected again. PLAN_EXTRA goes to the planner, e.g. "--plan-task
 # policies/recipes/race3/cont2.toml" (TAG=q, the shipped race3: the samples keep 0.1 m off the frames).
-# Usage: [TAG=p SEED_BASE=5000 ROUND0=... PLAN_EXTRA= DISTILL_EXTRA=] scripts/race3-prev-dagger.sh FIRST LAST
+# Usage: [TAG=p SEED_BASE=5000 ROUND0=... PLAN_EXTRA= DISTILL_EXTRA=] experiments/scripts/race3-prev-dagger.sh FIRST LAST
 set -euo pipefail
-here="$(cd "$(dirname "$0")/.." && pwd)"
+here="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$here"
 py="${PY:-$HOME/.cache/slung/venv/bin/python}"
 slung="${SLUNG:-${CARGO_TARGET_DIR:-$HOME/.cache/slung/target}/release/slung}"
@@ -30,11 +30,11 @@ if [[ "$tag" == p ]]; then default0="runs/mppi/d0_s100.npz runs/mppi/d0_s200.npz
 read -r -a round0 <<< "${ROUND0-$default0}"
 read -r -a distill_extra <<< "${DISTILL_EXTRA:-}"; read -r -a plan_extra <<< "${PLAN_EXTRA:-}"
 mkdir -p "$out"
-export PYTHONPATH="$here/python/train" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+export PYTHONPATH="$here/python/train:$here/experiments/tools" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 plan=(--critic "$critic" --samples 256 --horizon 50 --knot 10 --sigma 0.3 --tail 25 --seconds 14 "${plan_extra[@]}")
 fit() {  # fit ${tag}s$1 to round 0 and the given datasets, then evaluate it
   local name="${tag}s$1"; shift
-  "$py" -m slung_train.distill "$expert" "${round0[@]}" "$@" --previous-action --keep-crashed --crash-cut 0.2 \
+  "$py" -m distill "$expert" "${round0[@]}" "$@" --previous-action --keep-crashed --crash-cut 0.2 \
       --epochs 150 --lr 1e-3 "${distill_extra[@]}" --out "$out/$name.onnx" > "$out/$name.log" 2>&1
   "$slung" eval --policy "$out/$name.onnx" --episodes 20 --json "$out/${name}_eval.json" | tail -1 \
       | sed "s|^|$name: |" | tee -a "$out/dagger.log"
@@ -42,7 +42,7 @@ fit() {  # fit ${tag}s$1 to round 0 and the given datasets, then evaluate it
 first="${1:?first round}"; last="${2:?last round}"
 if ((${#round0[@]} > 0)) && ((first == 0)); then echo "ROUND0 is given: start at round 1" >&2; exit 1; fi
 task="$out/${tag}_task.toml"  # the expert's task with the previous action observed
-"$py" -c "import sys; from slung_train.onnx_import import read_policy; from slung_train.distill import PREVIOUS_ACTION_TOML
+"$py" -c "import sys; from slung_train.onnx_import import read_policy; from distill import PREVIOUS_ACTION_TOML
 sys.stdout.write(read_policy(sys.argv[1])['task_spec'] + PREVIOUS_ACTION_TOML)" "$expert" > "$task"
 if ((${#round0[@]} > 0)) && [[ ! -f "$out/${tag}s1.onnx" ]]; then fit 1; fi
 for ((k = first; k <= last; k++)); do
@@ -55,10 +55,10 @@ for ((k = first; k <= last; k++)); do
     sa=(--student "$student" --policy-share 1.0); sb=(--student "$student" --policy-share 0.5)
   fi
   pids=()
-  [[ -f "$a" ]] || { "$py" -m slung_train.mppi "$expert" --task "$task" "${plan[@]}" "${sa[@]}" \
+  [[ -f "$a" ]] || { "$py" -m mppi "$expert" --task "$task" "${plan[@]}" "${sa[@]}" \
       --episodes 8 --seed $((base + 10 * k)) --dataset "$a.part.npz" --json "$out/$tag${k}a.json" > "$out/$tag${k}a.log" 2>&1 \
       && mv "$a.part.npz" "$a" & pids+=($!); }
-  [[ -f "$b" ]] || { "$py" -m slung_train.mppi "$expert" --task "$task" "${plan[@]}" "${sb[@]}" \
+  [[ -f "$b" ]] || { "$py" -m mppi "$expert" --task "$task" "${plan[@]}" "${sb[@]}" \
       --episodes 8 --seed $((base + 1 + 10 * k)) --dataset "$b.part.npz" --json "$out/$tag${k}b.json" > "$out/$tag${k}b.log" 2>&1 \
       && mv "$b.part.npz" "$b" & pids+=($!); }
   for p in "${pids[@]}"; do wait "$p"; done
