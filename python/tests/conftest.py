@@ -32,9 +32,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "python" / "train"))
 
 #: Skip reason of the tests that need the `slung` extension module.
-SLUNG_MISSING = (
-    "the `slung` extension is not built: run `maturin develop --release` at the repository root in the venv"
-)
+SLUNG_MISSING = "the `slung` extension is not built: run `maturin develop --release` at the repository root in the venv"
 
 
 def slung_bin() -> Path:

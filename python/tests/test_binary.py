@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import REPO
 
+from conftest import REPO
 from slung_train import binary
 
 
@@ -49,8 +49,9 @@ def test_the_readme_build_and_the_ci_build_are_found_the_newer_first(places: tup
     assert binary.find() == readme
 
 
-def test_explicit_settings_come_first(places: tuple[Path, Path], tmp_path: Path,
-                                      monkeypatch: pytest.MonkeyPatch) -> None:
+def test_explicit_settings_come_first(
+    places: tuple[Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     readme, _ = places
     _fake(readme, 1000.0)
     custom = _fake(tmp_path / "custom" / "release" / "slung", 1.0)
@@ -97,7 +98,12 @@ stages = ["a"]
 """)
     env = {k: v for k, v in os.environ.items() if k != "SLUNG_BIN"}
     env.update(PYTHONPATH=str(REPO / "python" / "train"), OMP_NUM_THREADS="1")
-    done = subprocess.run([sys.executable, "-m", "slung_train.recipe", str(recipe), "--out", str(tmp_path / "out")],
-                          env=env, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "slung_train.recipe", str(recipe), "--out", str(tmp_path / "out")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     assert (tmp_path / "out" / "policy.onnx").is_file()

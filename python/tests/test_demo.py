@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from conftest import REPO, SLUNG_MISSING
 
 slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
@@ -85,11 +86,36 @@ def test_bad_plans_and_states_are_refused(tmp_path: Path) -> None:
 
 def test_training_takes_a_plan_as_demo(tmp_path: Path) -> None:
     done = subprocess.run(
-        [sys.executable, "-m", "slung_train.train", "--task", "race1_circle", "--iterations", "1", "--envs", "4",
-         "--steps-per-env", "4", "--threads", "1", "--hidden", "8", "--demo", str(PLAN), "--demo-fraction", "0.5",
-         "--out", str(tmp_path / "run"), "--no-export"],
-        cwd=REPO, capture_output=True, text=True, timeout=300,
-        env={**os.environ, "PYTHONPATH": str(REPO / "python" / "train")})
+        [
+            sys.executable,
+            "-m",
+            "slung_train.train",
+            "--task",
+            "race1_circle",
+            "--iterations",
+            "1",
+            "--envs",
+            "4",
+            "--steps-per-env",
+            "4",
+            "--threads",
+            "1",
+            "--hidden",
+            "8",
+            "--demo",
+            str(PLAN),
+            "--demo-fraction",
+            "0.5",
+            "--out",
+            str(tmp_path / "run"),
+            "--no-export",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(REPO / "python" / "train")},
+    )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     nodes = len(json.loads(PLAN.read_text())["nodes"])
     assert f"demo starts: {nodes} planned states of {PLAN}" in done.stdout

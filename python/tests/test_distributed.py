@@ -25,9 +25,29 @@ pytest.importorskip("slung")
 from slung_train.train import distributed, main  # noqa: E402
 
 ITERATIONS = 3
-ARGS = ["--task", "hover1", "--envs", "6", "--steps-per-env", "8", "--epochs", "1", "--mini-batches", "2",
-        "--iterations", str(ITERATIONS), "--threads", "1", "--torch-threads", "1", "--no-export",
-        "--save-interval", "1", "--seed", "5"]
+ARGS = [
+    "--task",
+    "hover1",
+    "--envs",
+    "6",
+    "--steps-per-env",
+    "8",
+    "--epochs",
+    "1",
+    "--mini-batches",
+    "2",
+    "--iterations",
+    str(ITERATIONS),
+    "--threads",
+    "1",
+    "--torch-threads",
+    "1",
+    "--no-export",
+    "--save-interval",
+    "1",
+    "--seed",
+    "5",
+]
 WORKER = Path(__file__).with_name("distributed_worker.py")
 
 
@@ -36,13 +56,27 @@ def runs(tmp_path_factory) -> dict[str, Path]:
     """`offset` and `same`: 2-process runs (a torchrun launch each); `one`: the 1-process run."""
     root = tmp_path_factory.mktemp("distributed")
     env = {k: v for k, v in os.environ.items() if k not in ("RANK", "WORLD_SIZE", "LOCAL_RANK", "LOCAL_WORLD_SIZE")}
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(Path(distributed.__file__).parents[2]), env.get("PYTHONPATH")]))
+    env["PYTHONPATH"] = os.pathsep.join(
+        filter(None, [str(Path(distributed.__file__).parents[2]), env.get("PYTHONPATH")])
+    )
     env["OMP_NUM_THREADS"] = "1"
     for run in ("offset", "same"):
-        cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2", str(WORKER),
-               str(root), run, *ARGS]
+        cmd = [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--standalone",
+            "--nproc-per-node",
+            "2",
+            str(WORKER),
+            str(root),
+            run,
+            *ARGS,
+        ]
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
+        assert proc.returncode == 0, (
+            f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
+        )
     main([*ARGS, "--out", str(root / "one")])
     return {name: root / name for name in ("offset", "same", "one")}
 
@@ -78,7 +112,9 @@ def test_same_seed_on_both_ranks_reproduces_the_one_process_run(runs):
         assert len(counts) == 2 and all(two[k] == 2 * one[k] for k in counts)
         # ... and all else is the 1-process run's. Not bit-exact: the normalizers' all-reduced
         # statistics round differently (ulps).
-        diff = _max_diff({k: v for k, v in two.items() if k not in counts}, {k: v for k, v in one.items() if k not in counts})
+        diff = _max_diff(
+            {k: v for k, v in two.items() if k not in counts}, {k: v for k, v in one.items() if k not in counts}
+        )
         assert diff < 1e-5, f"update {it}: 2 processes on identical rollouts differ from 1 process by {diff}"
 
 
@@ -103,7 +139,11 @@ def test_only_rank_zero_writes(runs, name):
 
 def test_nproc_is_taken_out_of_the_torchrun_command_line():
     assert distributed.without_nproc(["--nproc", "2", "--task", "hover3", "--nproc=4", "--envs", "8"]) == [
-        "--task", "hover3", "--envs", "8"]
+        "--task",
+        "hover3",
+        "--envs",
+        "8",
+    ]
 
 
 def test_bad_process_settings_give_clear_errors(monkeypatch):

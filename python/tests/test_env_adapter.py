@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
+
 from conftest import SLUNG_MISSING
 
 pytest.importorskip("slung", reason=SLUNG_MISSING)
@@ -21,7 +24,7 @@ def env() -> SlungVecEnv:
     return SlungVecEnv("hover1", num_envs=N, seed=1, threads=1)
 
 
-def hover(env: SlungVecEnv) -> torch.Tensor:
+def hover(env: SlungVecEnv) -> Any:  # a torch.Tensor (torch is imported by importorskip)
     a = torch.zeros(env.num_envs, env.num_actions)
     a[:, 3::4] = -0.25
     return a

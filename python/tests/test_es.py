@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+
 from conftest import REPO, SLUNG_MISSING
 
 slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
@@ -86,8 +87,9 @@ def test_scores_and_ranks():
     flights["flying_lap"] = np.array([[6.5, np.nan], [6.0, 6.0], [6.1, 6.3]])
     flying = es.EsConfig(seconds=7.0, crash_cost=50.0, flying_target=6.2, flying_weight=10.0)
     np.testing.assert_allclose(es.scores(flying, flights), [85.0 - (3.0 + 8.0) / 2, 75.0, 70.0 - 0.5])
-    both = es.EsConfig(seconds=7.0, crash_cost=50.0, lap_target=6.0, lap_weight=100.0, flying_target=6.2,
-                       flying_weight=10.0)
+    both = es.EsConfig(
+        seconds=7.0, crash_cost=50.0, lap_target=6.0, lap_weight=100.0, flying_target=6.2, flying_weight=10.0
+    )
     np.testing.assert_allclose(es.scores(both, flights), [85.0 - 10.0 - 5.5, 75.0 - 50.0, 70.0 - 0.5])
     r = es.centred_ranks(np.array([3.0, -1.0, 7.0, 0.0]))
     np.testing.assert_allclose(r, [1 / 6, -0.5, 0.5, -1 / 6])
@@ -112,9 +114,21 @@ def test_a_flight_past_the_first_gate_twice_reports_its_flying_lap(tmp_path):
 
 
 def test_settings_are_checked():
-    for bad in (dict(population=3), dict(population=0), dict(starts=0), dict(sigma=0.0), dict(lr=float("nan")),
-                dict(crash_cost=-1.0), dict(lap_weight=-1.0), dict(lap_target=float("inf")),
-                dict(flying_weight=-1.0), dict(flying_target=float("nan")), dict(objective="lap"), dict(openings="none"), dict(layers="first")):
+    for bad in (
+        dict(population=3),
+        dict(population=0),
+        dict(starts=0),
+        dict(sigma=0.0),
+        dict(lr=float("nan")),
+        dict(crash_cost=-1.0),
+        dict(lap_weight=-1.0),
+        dict(lap_target=float("inf")),
+        dict(flying_weight=-1.0),
+        dict(flying_target=float("nan")),
+        dict(objective="lap"),
+        dict(openings="none"),
+        dict(layers="first"),
+    ):
         with pytest.raises(ValueError, match=next(iter(bad))):
             es.EsConfig(**bad).validate()
 
@@ -127,8 +141,20 @@ def test_last_layer_mask_leaves_the_hidden_layers_alone():
 
 
 def test_a_run_resumes_where_it_stopped_and_exports_what_it_flies(tmp_path, capsys):
-    common = ["--population", "4", "--starts", "2", "--seconds", "0.6", "--sigma", "0.02", "--lr", "0.01",
-              "--export-every", "3"]
+    common = [
+        "--population",
+        "4",
+        "--starts",
+        "2",
+        "--seconds",
+        "0.6",
+        "--sigma",
+        "0.02",
+        "--lr",
+        "0.01",
+        "--export-every",
+        "3",
+    ]
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
     es.main([RACE3, "--out", str(straight), "--generations", "3", *common])
     es.main([RACE3, "--out", str(resumed), "--generations", "2", *common])
@@ -147,7 +173,6 @@ def test_a_run_resumes_where_it_stopped_and_exports_what_it_flies(tmp_path, caps
     np.testing.assert_array_equal(exported.mean, pop.mean)
     # `scan` evaluates a run's exported policies as they are.
     from conftest import slung_bin
-
     from slung_train import scan
 
     if not slung_bin().is_file():
@@ -161,8 +186,20 @@ def test_a_run_resumes_where_it_stopped_and_exports_what_it_flies(tmp_path, caps
 def test_threads_change_nothing_but_the_wall_time(tmp_path):
     """Two threads (the flights' env and the population's actions split in two groups) give the
     same scores, state and exported weights as one, bit for bit."""
-    common = ["--population", "6", "--starts", "3", "--seconds", "0.6", "--sigma", "0.02", "--lr", "0.01",
-              "--export-every", "2"]
+    common = [
+        "--population",
+        "6",
+        "--starts",
+        "3",
+        "--seconds",
+        "0.6",
+        "--sigma",
+        "0.02",
+        "--lr",
+        "0.01",
+        "--export-every",
+        "2",
+    ]
     one, two = tmp_path / "one", tmp_path / "two"
     es.main([RACE3, "--out", str(one), "--generations", "2", *common])
     es.main([RACE3, "--out", str(two), "--generations", "2", "--threads", "2", *common])
@@ -171,10 +208,15 @@ def test_threads_change_nothing_but_the_wall_time(tmp_path):
     assert np.abs(a["z"]).max() > 0
 
     def scores(d):
-        return [{k: v for k, v in json.loads(line).items() if k != "wall_s"} for line in (d / "log.jsonl").read_text().splitlines()]
+        return [
+            {k: v for k, v in json.loads(line).items() if k != "wall_s"}
+            for line in (d / "log.jsonl").read_text().splitlines()
+        ]
 
     assert scores(one) == scores(two)
-    np.testing.assert_array_equal(es.Population(str(one / "es_2.onnx")).theta0, es.Population(str(two / "es_2.onnx")).theta0)
+    np.testing.assert_array_equal(
+        es.Population(str(one / "es_2.onnx")).theta0, es.Population(str(two / "es_2.onnx")).theta0
+    )
     pop = es.Population(RACE3)
     theta = np.stack([pop.theta0, pop.theta0 * 1.01, pop.theta0 * 0.99])
     obs = np.random.default_rng(0).normal(size=(3, 4, pop.obs_dim)).astype(np.float32)
@@ -188,19 +230,33 @@ def test_a_policy_for_another_task_is_refused(tmp_path):
 
 def test_a_bad_task_override_is_refused_by_name(tmp_path):
     with pytest.raises(SystemExit, match="train_gate_margin_m"):
-        es.main([RACE3, "--out", str(tmp_path / "x"), "--generations", "1", "--set", "task.race.train_gate_margin_m=-1"])
+        es.main(
+            [RACE3, "--out", str(tmp_path / "x"), "--generations", "1", "--set", "task.race.train_gate_margin_m=-1"]
+        )
 
 
 def test_a_task_override_changes_the_flights(tmp_path):
     """`--set task.race.train_gate_margin_m=0.7` with `--openings train`: the first gate is a wall."""
     common = ["--population", "2", "--starts", "1", "--seconds", "1.0", "--export-every", "1", "--openings", "train"]
     es.main([RACE3, "--out", str(tmp_path / "a"), "--generations", "1", *common])
-    es.main([RACE3, "--out", str(tmp_path / "b"), "--generations", "1", *common,
-             "--set", "task.race.train_gate_margin_m=0.7"])
+    es.main(
+        [
+            RACE3,
+            "--out",
+            str(tmp_path / "b"),
+            "--generations",
+            "1",
+            *common,
+            "--set",
+            "task.race.train_gate_margin_m=0.7",
+        ]
+    )
     rows = [json.loads((tmp_path / d / "log.jsonl").read_text()) for d in ("a", "b")]
     assert rows[0]["centre_crashes"] == 0 and rows[0]["centre_gates_mean"] >= 1
     assert rows[1]["centre_crashes"] == 1 and rows[1]["centre_gates_mean"] == 0
-    assert json.loads((tmp_path / "b" / "config.json").read_text())["overrides"] == ["task.race.train_gate_margin_m=0.7"]
+    assert json.loads((tmp_path / "b" / "config.json").read_text())["overrides"] == [
+        "task.race.train_gate_margin_m=0.7"
+    ]
 
 
 def test_train_openings_make_a_near_miss_a_crash(tmp_path):

@@ -65,14 +65,22 @@ def test_the_outputs_are_the_recorded_bits():
     assert hashlib.sha256(_outputs().tobytes()).hexdigest() == RECORDED
 
 
-@pytest.mark.parametrize("env", [{"OPENBLAS_CORETYPE": "Haswell"}, {"OPENBLAS_CORETYPE": "Sandybridge"},
-                                 {"OPENBLAS_CORETYPE": "Zen"}], ids=lambda e: e["OPENBLAS_CORETYPE"])
+@pytest.mark.parametrize(
+    "env",
+    [{"OPENBLAS_CORETYPE": "Haswell"}, {"OPENBLAS_CORETYPE": "Sandybridge"}, {"OPENBLAS_CORETYPE": "Zen"}],
+    ids=lambda e: e["OPENBLAS_CORETYPE"],
+)
 def test_numpy_kernels_chosen_by_cpu_do_not_change_a_bit(env):
     """In a fresh process told to use another CPU's BLAS kernels (which changes numpy's matmul:
     experiments/results/exact-mlp/digest.txt), the same bits."""
     here = os.path.dirname(__file__)
-    done = subprocess.run([sys.executable, "-c", SCRIPT.format(here=here)], capture_output=True, text=True,
-                          env={**os.environ, **env}, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", SCRIPT.format(here=here)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **env},
+        check=True,
+    )
     assert done.stdout.strip() == hashlib.sha256(_outputs().tobytes()).hexdigest()
 
 
@@ -97,7 +105,9 @@ def test_each_member_runs_its_own_weights_on_its_own_rows():
     obs = np.random.default_rng(2).uniform(-2, 2, (3, 4, 42)).astype(np.float32)
     all3 = slung.ExactMlp(mean, denom, ws, bs).forward(obs)
     for p in range(3):
-        one = slung.ExactMlp(mean, denom, [w[p:p + 1] for w in ws], [b[p:p + 1] for b in bs]).forward(obs[p:p + 1])
+        one = slung.ExactMlp(mean, denom, [w[p : p + 1] for w in ws], [b[p : p + 1] for b in bs]).forward(
+            obs[p : p + 1]
+        )
         np.testing.assert_array_equal(one[0], all3[p])
     assert not np.array_equal(all3[0], all3[1])
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+
 from conftest import REPO, SLUNG_MISSING
 
 pytest.importorskip("slung", reason=SLUNG_MISSING)
@@ -15,7 +16,10 @@ from slung_train import flight  # noqa: E402
 
 def test_race1_passes_inside_the_openings_with_one_aligned_thrust(tmp_path, capsys):
     out = tmp_path / "flight.json"
-    assert flight.main([str(REPO / "policies" / "race1.onnx"), "--episodes", "2", "--seconds", "3", "--json", str(out)]) == 0
+    assert (
+        flight.main([str(REPO / "policies" / "race1.onnx"), "--episodes", "2", "--seconds", "3", "--json", str(out)])
+        == 0
+    )
     r = json.loads(out.read_text())
     assert r["system"] == "race1" and r["episodes"] == 2
     # The shipped race1 passes gates 0 and 1 within 3 s (first lap 7.4 s), inside the openings.

@@ -5,6 +5,7 @@ stable-baselines3 (a library other than rsl-rl)."""
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from gymnasium.vector import AutoresetMode  # noqa: E402
 from slung_train.gym import ENV_ID, SlungEnv, SlungVectorEnv  # noqa: E402
 
 
-def _check_quietly(env: gym.Env) -> None:
+def _check_quietly(env: Any) -> None:  # a gymnasium.Env (gymnasium is imported by importorskip)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # any checker warning fails the test, except:
         # the observation Box is unbounded (the task's observations have no fixed bounds).
@@ -113,7 +114,9 @@ def test_final_info_agrees_with_gymnasiums_episode_statistics():
         if "episode" in infos:
             done = infos["_episode"]
             np.testing.assert_array_equal(done, infos["_final_info"])
-            np.testing.assert_allclose(infos["episode"]["r"][done], infos["final_info"]["episode_return"][done], rtol=1e-5, atol=1e-4)
+            np.testing.assert_allclose(
+                infos["episode"]["r"][done], infos["final_info"]["episode_return"][done], rtol=1e-5, atol=1e-4
+            )
             np.testing.assert_array_equal(infos["episode"]["l"][done], infos["final_info"]["episode_length"][done])
             seen += int(done.sum())
     assert seen >= 6
@@ -225,8 +228,16 @@ def test_stable_baselines3_ppo_trains_on_the_env():
 def _train_a_few_updates(sb3, torch, make_vec_env) -> None:
     torch.manual_seed(0)
     envs = make_vec_env(lambda: SlungEnv("hover1"), n_envs=4, seed=0)
-    model = sb3.PPO("MlpPolicy", envs, n_steps=64, batch_size=64, n_epochs=2, seed=0, device="cpu",
-                    policy_kwargs={"net_arch": [32, 32]})
+    model = sb3.PPO(
+        "MlpPolicy",
+        envs,
+        n_steps=64,
+        batch_size=64,
+        n_epochs=2,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"net_arch": [32, 32]},
+    )
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(total_timesteps=3 * 64 * 4)  # 3 rollouts of 64 steps x 4 envs: 3 updates
     assert model.num_timesteps == 3 * 64 * 4

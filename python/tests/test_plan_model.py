@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from conftest import SLUNG_MISSING
 
 pytest.importorskip("casadi", reason="casadi is not installed (python/requirements.txt)")
 pytest.importorskip("slung", reason=SLUNG_MISSING)
 
 import casadi as ca  # noqa: E402
+
 import slung  # noqa: E402
 from slung_plan import model as cm  # noqa: E402
 
@@ -155,7 +157,7 @@ def test_symmetric_hover_start_is_at_rest() -> None:
     """The race tasks' nominal start with its hover thrusts: zero accelerations in both models."""
     for task in ("race1", "race3"):
         dyn = slung.Dynamics(task)
-        x = dyn.nominal_start
+        x = np.asarray(dyn.nominal_start)
         p = cm.params_of(dyn)
         thrusts = []
         for i, qp in enumerate(p.quads):
@@ -191,7 +193,7 @@ link_length = 0.3
 
 def test_bad_inputs_raise_value_error() -> None:
     dyn = slung.Dynamics("race1")
-    x = dyn.nominal_start
+    x = np.asarray(dyn.nominal_start)
     u = np.array([12.3, 0.0, 0.0, 0.0])
     bad_calls = {
         "short state": lambda: dyn.derivative(x[:-1], u),
@@ -251,8 +253,8 @@ def test_planner_problem_at_the_warm_start() -> None:
     dyn = slung.Dynamics("race3_circle")
     p, start = cm.params_of(dyn), np.array(dyn.nominal_start)
     opt = ocp.Options(intervals=2, rk4_steps=1, cables=True, max_tension=30.0)
-    prob = ocp.build(p, dyn.track, start, opt)
-    guess = warm_start.straight_lines(p, start, ocp.gates_of(dyn.track), opt.intervals, 4.0)
+    prob = ocp.build(p, ocp.track_of(dyn), start, opt)
+    guess = warm_start.straight_lines(p, start, ocp.gates_of(ocp.track_of(dyn)), opt.intervals, 4.0)
     w = prob.pack(guess)
     k, m, nx, nu = prob.shape
     assert (k, m, nx, nu) == (6, 12, 52, 12) and w.size == prob.lbx.size
@@ -292,8 +294,11 @@ def test_flying_lap_seam_accepts_the_same_state_only() -> None:
         broken = {}
         broken["link flipped"] = x0.copy()
         broken["link flipped"][lo : lo + 3] *= -1.0
-        for what, axis, angle in (("thrust axis flipped", [1.0, 0, 0], np.pi), ("yawed", [0, 0, 1.0], 0.01),
-                                  ("half a revolution", [0.3, 0.5, 1.0], np.pi)):
+        for what, axis, angle in (
+            ("thrust axis flipped", [1.0, 0, 0], np.pi),
+            ("yawed", [0, 0, 1.0], 0.01),
+            ("half a revolution", [0.3, 0.5, 1.0], np.pi),
+        ):
             x = x0.copy()
             x[qo : qo + 4] = quat_mul(x0[qo : qo + 4], _quat_about(np.array(axis), angle))
             broken[what] = x

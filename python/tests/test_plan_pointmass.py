@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from conftest import REPO, SLUNG_MISSING
 
 pytest.importorskip("casadi", reason="casadi is not installed (python/requirements.txt)")
@@ -70,16 +71,19 @@ def test_thrust_scale_scales_the_bound() -> None:
 
 def _solve(task: str, lap: str, turn: float | None) -> ocp.Solution:
     opt = ocp.Options(intervals=20, lap=lap, max_turn_rate=turn)
-    sol, _ = pointmass.plan(_pm(task), slung.Dynamics(task).track, opt, 5.0)
+    sol, _ = pointmass.plan(_pm(task), ocp.track_of(slung.Dynamics(task)), opt, 5.0)
     assert sol.success and sol.max_violation < 1e-6, (sol.status, sol.max_violation)
     return sol
 
 
-@pytest.mark.parametrize("lap, turn, reference", [
-    ("first", None, "docs/results/pointmass_race1.json"),
-    ("flying", None, "docs/results/pointmass_race1.json"),
-    ("first", 11.3, "docs/results/plan/pm_race1.json"),
-])
+@pytest.mark.parametrize(
+    "lap, turn, reference",
+    [
+        ("first", None, "docs/results/pointmass_race1.json"),
+        ("flying", None, "docs/results/pointmass_race1.json"),
+        ("first", 11.3, "docs/results/plan/pm_race1.json"),
+    ],
+)
 def test_race1_against_the_handwritten_solver(lap: str, turn: float | None, reference: str) -> None:
     ref = json.loads((REPO / reference).read_text())
     assert ref.get("max_turn_rate") == turn and ref["nodes"] == 20 and ref.get("margin_m", 0.0) == 0.0
@@ -90,7 +94,7 @@ def test_race1_against_the_handwritten_solver(lap: str, turn: float | None, refe
 
 def test_flying_lap_is_periodic_and_turns_within_the_bound() -> None:
     opt = ocp.Options(intervals=8, lap="flying", max_turn_rate=11.3)
-    track = slung.Dynamics("race1_circle").track
+    track = ocp.track_of(slung.Dynamics("race1_circle"))
     sol, free = pointmass.plan(_pm("race1_circle"), track, opt, 5.0)
     assert sol.success and free is not None and free.success
     np.testing.assert_allclose(sol.states[-1], sol.states[0], rtol=0, atol=1e-9)
@@ -98,7 +102,8 @@ def test_flying_lap_is_periodic_and_turns_within_the_bound() -> None:
     local = gate.axes.T @ (sol.states[0, 0:3] - gate.centre)
     assert abs(local[0]) < 1e-9 and np.all(np.abs(local[1:]) <= gate.half + 1e-9)
     assert gate.axes[:, 0] @ sol.states[0, 3:6] > 0
-    assert pointmass.turn_rate_reached(sol, opt) <= 11.3 * (1 + 1e-6)
+    reached = pointmass.turn_rate_reached(sol, opt)
+    assert reached is not None and reached <= 11.3 * (1 + 1e-6)
     assert sol.lap_time_s >= free.lap_time_s * (1 - 1e-6)  # up to IPOPT's tolerance
     norms = np.linalg.norm(pointmass.thrust_acc(sol, True), axis=1)
     assert norms.max() <= _pm("race1_circle").a_max * (1 + 1e-9)
@@ -106,10 +111,23 @@ def test_flying_lap_is_periodic_and_turns_within_the_bound() -> None:
 
 def test_cli_writes_the_lap_and_warm_starts_the_full_model(tmp_path: Path) -> None:
     out = tmp_path / "pm.json"
-    args = ["--task", "race1_circle", "--model", "pointmass", "--lap", "flying", "--intervals", "4",
-            "--print-level", "0", "--json", str(out)]
-    done = subprocess.run([sys.executable, "-m", "slung_plan", *args], cwd=REPO, capture_output=True, text=True,
-                          timeout=120)
+    args = [
+        "--task",
+        "race1_circle",
+        "--model",
+        "pointmass",
+        "--lap",
+        "flying",
+        "--intervals",
+        "4",
+        "--print-level",
+        "0",
+        "--json",
+        str(out),
+    ]
+    done = subprocess.run(
+        [sys.executable, "-m", "slung_plan", *args], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     r = json.loads(out.read_text())
     assert r["lap"] == "flying" and r["model"] == "pointmass" and r["solver"]["success"]
@@ -119,7 +137,7 @@ def test_cli_writes_the_lap_and_warm_starts_the_full_model(tmp_path: Path) -> No
     dyn = slung.Dynamics("race1_circle")
     p, start = params_of(dyn), np.array(dyn.nominal_start)
     guess = warm_start.from_pointmass(p, start, r["laps"]["flying"], 4, kind="flying")
-    prob = ocp.build(p, dyn.track, start, ocp.Options(intervals=4, lap="flying"))
+    prob = ocp.build(p, ocp.track_of(dyn), start, ocp.Options(intervals=4, lap="flying"))
     w = prob.pack(guess)
     assert w.size == prob.lbx.size
     np.testing.assert_allclose(guess.states[0, 0:3], r["nodes"][0]["state"]["position"])

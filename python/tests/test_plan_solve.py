@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from conftest import REPO, SLUNG_MISSING, slung_bin
 
 pytest.importorskip("casadi", reason="casadi is not installed (python/requirements.txt)")
@@ -31,8 +32,13 @@ SHORT = ["--task", "race1_circle", "--no-pointmass", "--intervals", "4", "--rk4-
 
 def plan(tmp_path: Path, *extra: str) -> tuple[subprocess.CompletedProcess[str], dict]:
     out = tmp_path / "plan.json"
-    done = subprocess.run([sys.executable, "-m", "slung_plan", *SHORT, *extra, "--json", str(out)],
-                          cwd=REPO, capture_output=True, text=True, timeout=600)
+    done = subprocess.run(
+        [sys.executable, "-m", "slung_plan", *SHORT, *extra, "--json", str(out)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     return done, json.loads(out.read_text())
 
 
@@ -73,14 +79,21 @@ def replay_worst(nodes: list[dict], tmp_path: Path) -> tuple[float, float]:
         pytest.skip(f"no `slung` binary at {binary} (cargo build --release -p slung-cli, or set SLUNG_BIN)")
     worst_pos, worst_ang = 0.0, 0.0
     for j in range(len(nodes) - 1):
-        sc = {"system": {"preset": "race1"}, "state": nodes[j]["state"], "input": nodes[j]["input"],
-              "duration": nodes[j]["dt"], "dt": 1e-4, "integrator": "rk4"}
+        sc = {
+            "system": {"preset": "race1"},
+            "state": nodes[j]["state"],
+            "input": nodes[j]["input"],
+            "duration": nodes[j]["dt"],
+            "dt": 1e-4,
+            "integrator": "rk4",
+        }
         path = tmp_path / f"i{j}.json"
         path.write_text(json.dumps(sc))
         done = subprocess.run([str(binary), "sim", str(path)], capture_output=True, text=True, check=True)
         got, want = json.loads(done.stdout)["state"], nodes[j + 1]["state"]
-        worst_pos = max(worst_pos, float(np.abs(np.subtract(got["payload"]["position"],
-                                                            want["payload"]["position"])).max()))
+        worst_pos = max(
+            worst_pos, float(np.abs(np.subtract(got["payload"]["position"], want["payload"]["position"])).max())
+        )
         angles = [_quat_angle(np.array(got["payload"]["attitude"]), np.array(want["payload"]["attitude"]))]
         for gl, wl in zip(got["links"], want["links"]):
             angles.append(_angle(np.array(gl["direction"]), np.array(wl["direction"])))
@@ -132,11 +145,13 @@ def flying(tmp_path_factory: pytest.TempPathFactory) -> dict:
 
 def _rotation(q: list[float]) -> np.ndarray:
     w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def test_flying_lap_converges_and_repeats_its_first_node(flying: dict, solved: dict) -> None:
@@ -160,14 +175,15 @@ def test_flying_lap_converges_and_repeats_its_first_node(flying: dict, solved: d
 
 def test_flying_lap_starts_on_gate_one_moving_forward(flying: dict) -> None:
     import slung
+    from slung_plan import ocp
 
-    gate = slung.Dynamics("race1_circle").track["gates"][0]
+    gate = ocp.track_of(slung.Dynamics("race1_circle"))["gates"][0]
     axes = np.array(gate["axes"])  # rows: passing direction x, y, z
     x0 = flying["nodes"][0]["state"]["payload"]
     local = axes @ (np.array(x0["position"]) - np.array(gate["centre"]))
     assert abs(local[0]) < 1e-6 and np.all(np.abs(local[1:]) <= np.array(gate["half_size"]) + 1e-6)
     assert axes[0] @ np.array(x0["velocity"]) > 0.0
-    assert len(flying["phase_times_s"]) == len(slung.Dynamics("race1_circle").track["gates"])
+    assert len(flying["phase_times_s"]) == len(ocp.track_of(slung.Dynamics("race1_circle"))["gates"])
 
 
 def test_flying_lap_replays_in_slung_sim(flying: dict, tmp_path: Path) -> None:
@@ -176,19 +192,23 @@ def test_flying_lap_replays_in_slung_sim(flying: dict, tmp_path: Path) -> None:
     assert worst_ang < 1e-3, f"a direction or attitude off by {worst_ang} rad"
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["--model", "pointmass", "--cables"], "only with --model full"),
-    (["--max-turn-rate", "11.3"], "only with --model pointmass"),
-    (["--model", "pointmass", "--max-turn-rate", "-1"], "must be finite and > 0"),
-    (["--thrust-scale", "0.9"], "only with --model pointmass"),
-    (["--model", "pointmass", "--thrust-scale", "1.5"], "must be in (0, 1]"),
-    (["--model", "pointmass", "--tension-at", "steps"], "only with --model full"),
-    (["--lap", "second"], "invalid choice"),
-    (["--model", "rigid"], "invalid choice"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--model", "pointmass", "--cables"], "only with --model full"),
+        (["--max-turn-rate", "11.3"], "only with --model pointmass"),
+        (["--model", "pointmass", "--max-turn-rate", "-1"], "must be finite and > 0"),
+        (["--thrust-scale", "0.9"], "only with --model pointmass"),
+        (["--model", "pointmass", "--thrust-scale", "1.5"], "must be in (0, 1]"),
+        (["--model", "pointmass", "--tension-at", "steps"], "only with --model full"),
+        (["--lap", "second"], "invalid choice"),
+        (["--model", "rigid"], "invalid choice"),
+    ],
+)
 def test_bad_options_are_refused(extra: list[str], message: str) -> None:
-    done = subprocess.run([sys.executable, "-m", "slung_plan", *SHORT, *extra], cwd=REPO,
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "slung_plan", *SHORT, *extra], cwd=REPO, capture_output=True, text=True, timeout=60
+    )
     assert done.returncode != 0 and message in done.stderr, done.stderr[-2000:]
 
 
@@ -196,8 +216,13 @@ def test_pointmass_file_without_the_lap_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "pm.json"
     path.write_text(json.dumps({"laps": {"first": {}}}))
     args = [a for a in SHORT if a != "--no-pointmass"]
-    done = subprocess.run([sys.executable, "-m", "slung_plan", *args, "--lap", "flying", "--pointmass", str(path)],
-                          cwd=REPO, capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "slung_plan", *args, "--lap", "flying", "--pointmass", str(path)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode != 0 and "has no `flying` lap" in done.stderr, done.stderr[-2000:]
 
 
@@ -205,9 +230,11 @@ def test_the_default_warm_start_is_the_point_mass_on_this_solver(tmp_path: Path)
     """Without `--pointmass` or `--no-pointmass` the warm start is solved first by
     `slung_plan.pointmass` (no torch, no hand-written solver), and the full lap converges."""
     args = [a for a in SHORT if a != "--no-pointmass"] + ["--json", str(tmp_path / "plan.json")]
-    code = ("import sys; from slung_plan import cli; rc = cli.main(sys.argv[1:]); "
-            "assert 'torch' not in sys.modules and 'slung_train' not in sys.modules, 'imported the old solver'; "
-            "sys.exit(rc)")
+    code = (
+        "import sys; from slung_plan import cli; rc = cli.main(sys.argv[1:]); "
+        "assert 'torch' not in sys.modules and 'slung_train' not in sys.modules, 'imported the old solver'; "
+        "sys.exit(rc)"
+    )
     done = subprocess.run([sys.executable, "-c", code, *args], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads((tmp_path / "plan.json").read_text())

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from conftest import REPO, rust_actions
 
 onnx = pytest.importorskip("onnx")
@@ -105,7 +106,7 @@ def test_rows_are_independent_and_the_batch_shape_is_free():
     full = pol(obs)
     # A fixed order of arithmetic per row (slung.ExactMlp): one row at a time, or in another
     # batch shape, gives the same bits.
-    np.testing.assert_array_equal(np.concatenate([pol(obs[i:i + 1]) for i in range(6)]), full)
+    np.testing.assert_array_equal(np.concatenate([pol(obs[i : i + 1]) for i in range(6)]), full)
     np.testing.assert_array_equal(pol(obs.reshape(2, 3, -1)).reshape(6, -1), full)
 
 

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -150,7 +151,9 @@ def _same_weights(a: dict[str, object], b: dict[str, object]) -> None:
     for name in a:
         if name == "policy":
             continue
-        for (ka, va), (kb, vb) in zip(a[name], b[name], strict=True):  # type: ignore[arg-type]
+        ta: Any = a[name]  # lists of (name, tensor)
+        tb: Any = b[name]
+        for (ka, va), (kb, vb) in zip(ta, tb, strict=True):
             assert ka == kb and torch.equal(va, vb), f"{name}: {ka} differs"
 
 
@@ -339,7 +342,7 @@ def reference_es(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[s
     return recipe, _es_fingerprint(tmp / "ref")
 
 
-def test_es_stage_searches_the_pick_and_selects_among_its_exports(reference_es: tuple[Path, dict[str, object]]) -> None:
+def test_es_stage_searches_the_pick_and_selects_among_its_exports(reference_es: tuple[Path, dict[str, Any]]) -> None:
     recipe, ref = reference_es
     out = recipe.parent / "ref"
     assert sorted(p.name for p in (out / "es").glob("es_*.onnx")) == ["es_2.onnx", "es_4.onnx", "es_6.onnx"]
@@ -399,10 +402,14 @@ def test_es_stage_on_two_threads_gives_the_same_result(
         (("episodes = 3", 'episodes = 3\nset = ["task.race.train_gate_margin_m"]'), "`set` must be a list"),
         (("episodes = 3", 'episodes = 3\nstart = "fastest"'), "`start` must be a table"),
         (("episodes = 3", 'episodes = 3\nstart = { rule = "quickest" }'), "`start.rule` must be one of pick, fastest"),
-        (("episodes = 3", 'episodes = 3\nstart = { rule = "fastest", min-clean = 1.5 }'),
-         "`start.min-clean` must be a fraction in [0, 1]"),
-        (("episodes = 3", 'episodes = 3\nstart = { rule = "pick", min-clean = 0.5 }'),
-         "`start.min-clean` goes with rule \"fastest\""),
+        (
+            ("episodes = 3", 'episodes = 3\nstart = { rule = "fastest", min-clean = 1.5 }'),
+            "`start.min-clean` must be a fraction in [0, 1]",
+        ),
+        (
+            ("episodes = 3", 'episodes = 3\nstart = { rule = "pick", min-clean = 0.5 }'),
+            '`start.min-clean` goes with rule "fastest"',
+        ),
         (("episodes = 3", 'episodes = 3\nstart = { rule = "fastest", clean = 0.5 }'), "unknown field `clean`"),
     ],
 )
@@ -414,8 +421,13 @@ def test_es_start_rule_takes_the_fastest_candidate_that_is_clean_enough() -> Non
     def row(stage: str, it: int, clean: float, first: float | None) -> dict[str, object]:
         return {"stage": stage, "iteration": it, "clean_fraction": clean, "first_lap_s": {"median": first}}
 
-    table = [row("slow", 1, 1.0, 7.3), row("fast", 2, 0.88, 7.02), row("faster", 3, 0.52, 6.97),
-             row("nolap", 4, 1.0, None), row("tie", 5, 0.9, 7.02)]
+    table = [
+        row("slow", 1, 1.0, 7.3),
+        row("fast", 2, 0.88, 7.02),
+        row("faster", 3, 0.52, 6.97),
+        row("nolap", 4, 1.0, None),
+        row("tie", 5, 0.9, 7.02),
+    ]
     pick = ("slow", 1)
     fastest = lambda c: rc.EsStart("fastest", c)  # noqa: E731
     assert rc.es_start(None, table, pick) == pick
@@ -434,12 +446,17 @@ def test_es_stage_starts_where_its_rule_says_and_flies_its_overrides(tmp_path: P
     (the runner reuses the reports it finds): a_1 clean and slow, a_3 fast and less clean."""
     if not slung_bin().is_file():
         pytest.skip(f"no slung binary at {slung_bin()}")
-    text = (SHORT_ES.replace("iterations = 2\n[select]", "iterations = 4\n[select]")
-            .replace('stages = ["a"]', 'stages = ["a"]\nevery = 2')
-            .replace("generations = 6\nevery = 2", "generations = 2\nevery = 1")
-            .replace("episodes = 3\n", 'episodes = 3\nset = ["task.race.train_gate_margin_m=0.05"]\n'
-                     'start = { rule = "fastest", min-clean = 0.4 }\n')
-            .replace("sigma = 0.05", 'sigma = 0.05, openings = "train"'))
+    text = (
+        SHORT_ES.replace("iterations = 2\n[select]", "iterations = 4\n[select]")
+        .replace('stages = ["a"]', 'stages = ["a"]\nevery = 2')
+        .replace("generations = 6\nevery = 2", "generations = 2\nevery = 1")
+        .replace(
+            "episodes = 3\n",
+            'episodes = 3\nset = ["task.race.train_gate_margin_m=0.05"]\n'
+            'start = { rule = "fastest", min-clean = 0.4 }\n',
+        )
+        .replace("sigma = 0.05", 'sigma = 0.05, openings = "train"')
+    )
     recipe = _write(tmp_path, text)
     r = rc.load(str(recipe))
     assert r.es is not None and r.es.start == rc.EsStart("fastest", 0.4)

@@ -8,6 +8,7 @@ import json
 
 import numpy as np
 import pytest
+
 from conftest import SLUNG_MISSING, rust_actions
 
 pytest.importorskip("slung", reason=SLUNG_MISSING)
@@ -26,7 +27,14 @@ def test_training_outputs(run):
     assert summary["iterations"] == 2 and summary["total_iterations"] == 2
     on_disk = json.loads((out / "train_summary.json").read_text())
     assert on_disk["iterations"] == 2
-    for key in ("wall_time_s", "iteration_time_s", "env_step_time_s", "env_step_share", "collect_time_s", "learn_time_s"):
+    for key in (
+        "wall_time_s",
+        "iteration_time_s",
+        "env_step_time_s",
+        "env_step_share",
+        "collect_time_s",
+        "learn_time_s",
+    ):
         assert on_disk[key] > 0, key
     assert 0 < on_disk["env_step_share"] < 1
     assert (out / "model_0.pt").is_file() and (out / "model_1.pt").is_file()
@@ -113,7 +121,9 @@ def test_resume(run, tmp_path):
     before = torch.load(ckpt, weights_only=False)
     assert saved["iter"] == 2
     # Training continued from the checkpoint: the normalizer kept counting.
-    assert int(saved["actor_state_dict"]["obs_normalizer.count"]) > int(before["actor_state_dict"]["obs_normalizer.count"])
+    assert int(saved["actor_state_dict"]["obs_normalizer.count"]) > int(
+        before["actor_state_dict"]["obs_normalizer.count"]
+    )
     assert slung_export.summarize(out / "policy.onnx")["slung.iterations"] == "3"
     # The task came from the checkpoint.
     assert (out / "task.toml").read_text() == before["infos"]["slung"]["task_spec"]
@@ -136,8 +146,22 @@ def test_resume_of_an_older_checkpoint_restores_the_step_counter(run, tmp_path):
 
 def test_resume_refuses_a_mismatched_task(run, tmp_path):
     with pytest.raises(SystemExit, match="obs/act sizes"):
-        slung_train.main(["--resume", str(run["out"] / "model_1.pt"), "--task", "hover3", "--iterations", "1",
-                          "--out", str(tmp_path / "x"), "--envs", "2", "--threads", "1"])
+        slung_train.main(
+            [
+                "--resume",
+                str(run["out"] / "model_1.pt"),
+                "--task",
+                "hover3",
+                "--iterations",
+                "1",
+                "--out",
+                str(tmp_path / "x"),
+                "--envs",
+                "2",
+                "--threads",
+                "1",
+            ]
+        )
 
 
 def test_std_bound_and_reset(run, tmp_path):
@@ -173,7 +197,9 @@ def test_std_bound_and_reset(run, tmp_path):
     with pytest.raises(SystemExit, match="--max-std must be positive"):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "y"), "--max-std", "0"])
     with pytest.raises(SystemExit, match="must be below --max-std"):
-        slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "w"), "--min-std", "0.1", "--max-std", "0.1"])
+        slung_train.main(
+            [*ARGS, "--iterations", "1", "--out", str(tmp_path / "w"), "--min-std", "0.1", "--max-std", "0.1"]
+        )
 
 
 def test_std_floor_holds_and_is_kept_on_resume(run, tmp_path):
@@ -216,7 +242,6 @@ def test_fixed_schedule_keeps_the_given_rate_on_resume(run, tmp_path):
 
 def test_scan_evaluates_and_reuses_reports(run, capsys):
     from conftest import slung_bin
-
     from slung_train import scan
 
     results = scan.main([str(run["out"]), "--every", "1", "--episodes", "2", "--slung", str(slung_bin()), "--best"])
@@ -233,8 +258,19 @@ def test_scan_evaluates_and_reuses_reports(run, capsys):
         scan.main([str(run["out"]), "--from", "99"])
     # A failing eval (here: a task file that is not there) stops the scan with eval's own error.
     with pytest.raises(SystemExit, match=r"failed \(exit 1\):\n.*no_such_task.toml"):
-        scan.main([str(run["out"]), "--every", "1", "--episodes", "2", "--slung", str(slung_bin()),
-                   "--task", str(run["out"] / "no_such_task.toml")])
+        scan.main(
+            [
+                str(run["out"]),
+                "--every",
+                "1",
+                "--episodes",
+                "2",
+                "--slung",
+                str(slung_bin()),
+                "--task",
+                str(run["out"] / "no_such_task.toml"),
+            ]
+        )
 
 
 def test_epochs_set_the_number_of_updates_per_iteration(run, tmp_path):
@@ -253,13 +289,40 @@ def test_epochs_set_the_number_of_updates_per_iteration(run, tmp_path):
 def test_demo_starts_from_a_point_mass_file(tmp_path, capsys):
     """--demo loads a point-mass trajectory as training starts (race tasks only), records it in
     the checkpoint's command, and refuses a bad fraction, a hover task and a file without one."""
-    samples = [{"time_s": 0.1 * k, "position_m": [-3.0 + k, 4.0, 1.5], "velocity_mps": [5.0, 0.0, 0.0],
-                "thrust_acc_mps2": [3.0, 0.0, 12.0], "next_gate": 0} for k in range(4)]
+    samples = [
+        {
+            "time_s": 0.1 * k,
+            "position_m": [-3.0 + k, 4.0, 1.5],
+            "velocity_mps": [5.0, 0.0, 0.0],
+            "thrust_acc_mps2": [3.0, 0.0, 12.0],
+            "next_gate": 0,
+        }
+        for k in range(4)
+    ]
     demo = tmp_path / "pm.json"
     demo.write_text(json.dumps({"laps": {"first": {"trajectory": samples}, "flying": {"trajectory": samples[:2]}}}))
     out = tmp_path / "demo"
-    slung_train.main(["--task", "race1", "--iterations", "1", "--envs", "8", "--steps-per-env", "16", "--threads", "1",
-                      "--out", str(out), "--no-export", "--demo", str(demo), "--demo-fraction", "0.5"])
+    slung_train.main(
+        [
+            "--task",
+            "race1",
+            "--iterations",
+            "1",
+            "--envs",
+            "8",
+            "--steps-per-env",
+            "16",
+            "--threads",
+            "1",
+            "--out",
+            str(out),
+            "--no-export",
+            "--demo",
+            str(demo),
+            "--demo-fraction",
+            "0.5",
+        ]
+    )
     assert f"demo starts: 6 samples of {demo} (first, flying), 0.5 of the training resets" in capsys.readouterr().out
     infos = torch.load(out / "model_0.pt", map_location="cpu", weights_only=False)["infos"]["slung"]
     assert "--demo" in infos["train_command"]

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import gc
+from typing import Any
 
 import numpy as np
 import pytest
+
 from conftest import REPO, SLUNG_MISSING
 
 slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
@@ -13,7 +15,7 @@ slung = pytest.importorskip("slung", reason=SLUNG_MISSING)
 N = 6
 
 
-def make_env(**kw) -> "slung.VecEnv":
+def make_env(**kw) -> Any:  # a slung.VecEnv (slung is imported by importorskip)
     kw.setdefault("num_envs", N)
     kw.setdefault("seed", 3)
     kw.setdefault("threads", 1)
@@ -56,8 +58,13 @@ def test_views_are_zero_copy_and_updated_in_place():
     assert not np.array_equal(obs, before)
     np.testing.assert_array_equal(obs, env.observations())
     assert np.all(lens == 1)
-    for old, new in ((obs, env.observations()), (rew, env.rewards()), (term, env.terminated()),
-                     (trunc, env.truncated()), (lens, env.episode_lengths())):
+    for old, new in (
+        (obs, env.observations()),
+        (rew, env.rewards()),
+        (term, env.terminated()),
+        (trunc, env.truncated()),
+        (lens, env.episode_lengths()),
+    ):
         assert np.shares_memory(old, new)
         assert old.ctypes.data == new.ctypes.data
         assert old.base is env  # the env owns the memory

@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import REPO, SLUNG_MISSING
 
+from conftest import REPO, SLUNG_MISSING
 from slung_train.train.progress import IterationProgress
 
 
@@ -64,8 +64,26 @@ def test_plain_blocks_off_a_terminal_and_nothing_when_quiet() -> None:
 
 def _train(out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
     """Two tiny PPO iterations of hover1, stdout and stderr captured (pipes: not terminals)."""
-    cmd = [sys.executable, "-m", "slung_train.train", "--task", "hover1", "--iterations", "2", "--envs", "4",
-           "--steps-per-env", "4", "--epochs", "1", "--threads", "1", "--out", str(out), *extra]
+    cmd = [
+        sys.executable,
+        "-m",
+        "slung_train.train",
+        "--task",
+        "hover1",
+        "--iterations",
+        "2",
+        "--envs",
+        "4",
+        "--steps-per-env",
+        "4",
+        "--epochs",
+        "1",
+        "--threads",
+        "1",
+        "--out",
+        str(out),
+        *extra,
+    ]
     env = dict(os.environ, PYTHONPATH=str(REPO / "python" / "train"))
     r = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr
@@ -91,5 +109,5 @@ def test_training_off_a_terminal_prints_rsl_rl_blocks_without_bars(tmp_path: Pat
     assert "\r" not in r.stdout and "\r" not in r.stderr
     assert "PPO iterations" not in r.stderr
     # The summary JSON still ends stdout.
-    summary = json.loads(r.stdout[r.stdout.rindex("\n{") + 1:])
+    summary = json.loads(r.stdout[r.stdout.rindex("\n{") + 1 :])
     assert summary["iterations"] == 2

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from conftest import SLUNG_MISSING
 
 pytest.importorskip("slung", reason=SLUNG_MISSING)
@@ -27,20 +28,54 @@ def test_init_from_warm_starts_another_task(run, tmp_path):
     repo = Path(__file__).resolve().parents[2]
     task = repo / "policies" / "recipes" / "hover1" / "precise.toml"  # an overlay of hover1
     out = tmp_path / "warm"
-    summary = slung_train.main(["--init-from", str(ckpt), "--task", str(task), "--iterations", "1", "--out", str(out),
-                                "--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export",
-                                "--set", "sim.substeps=4"])
+    summary = slung_train.main(
+        [
+            "--init-from",
+            str(ckpt),
+            "--task",
+            str(task),
+            "--iterations",
+            "1",
+            "--out",
+            str(out),
+            "--envs",
+            "8",
+            "--steps-per-env",
+            "16",
+            "--threads",
+            "1",
+            "--no-export",
+            "--set",
+            "sim.substeps=4",
+        ]
+    )
     assert summary["first_iteration"] == 0 and summary["total_iterations"] == 1
     # --set is applied to the resolved task, which the run directory and the checkpoint carry.
     assert "substeps = 4" in (out / "task.toml").read_text()
     saved = torch.load(out / "model_0.pt", weights_only=False)
     before = torch.load(ckpt, weights_only=False)
-    assert int(saved["actor_state_dict"]["obs_normalizer.count"]) > int(before["actor_state_dict"]["obs_normalizer.count"])
+    assert int(saved["actor_state_dict"]["obs_normalizer.count"]) > int(
+        before["actor_state_dict"]["obs_normalizer.count"]
+    )
     assert saved["infos"]["slung"]["init_from"] == str(ckpt)
     assert "position = 2.0" in saved["infos"]["slung"]["task_spec"]
     with pytest.raises(SystemExit, match="obs/act sizes"):
-        slung_train.main(["--init-from", str(ckpt), "--task", "hover3", "--iterations", "1", "--out", str(tmp_path / "y"),
-                          "--envs", "2", "--threads", "1"])
+        slung_train.main(
+            [
+                "--init-from",
+                str(ckpt),
+                "--task",
+                "hover3",
+                "--iterations",
+                "1",
+                "--out",
+                str(tmp_path / "y"),
+                "--envs",
+                "2",
+                "--threads",
+                "1",
+            ]
+        )
 
 
 def test_init_from_grows_the_observation(tmp_path):
@@ -48,8 +83,23 @@ def test_init_from_grows_the_observation(tmp_path):
     the grown actor acts exactly as the old one, whatever the new entries hold, and the new
     entries' normalizer statistics come from the loaded policy's own rollouts."""
     base = tmp_path / "one"
-    slung_train.main(["--task", "race1", "--iterations", "1", "--envs", "8", "--steps-per-env", "16", "--threads", "1",
-                      "--out", str(base), "--no-export"])
+    slung_train.main(
+        [
+            "--task",
+            "race1",
+            "--iterations",
+            "1",
+            "--envs",
+            "8",
+            "--steps-per-env",
+            "16",
+            "--threads",
+            "1",
+            "--out",
+            str(base),
+            "--no-export",
+        ]
+    )
     ckpt = base / "model_0.pt"
     repo = Path(__file__).resolve().parents[2]
     text = (repo / "crates" / "tasks" / "configs" / "race1.toml").read_text()
@@ -57,15 +107,64 @@ def test_init_from_grows_the_observation(tmp_path):
     task.write_text(text.replace("proximity_m = 0.4", "proximity_m = 0.4\nobserve_gates = 2"))
     out = tmp_path / "grown"
     with pytest.raises(SystemExit, match="obs/act sizes"):
-        slung_train.main(["--init-from", str(ckpt), "--task", str(task), "--iterations", "1", "--out", str(tmp_path / "x"),
-                          "--envs", "2", "--threads", "1", "--no-export"])
+        slung_train.main(
+            [
+                "--init-from",
+                str(ckpt),
+                "--task",
+                str(task),
+                "--iterations",
+                "1",
+                "--out",
+                str(tmp_path / "x"),
+                "--envs",
+                "2",
+                "--threads",
+                "1",
+                "--no-export",
+            ]
+        )
     with pytest.raises(SystemExit, match="--grow-obs needs --init-from"):
         slung_train.main(["--task", str(task), "--iterations", "1", "--out", str(tmp_path / "y"), "--grow-obs"])
     with pytest.raises(SystemExit, match="needs more observations"):
-        slung_train.main(["--init-from", str(ckpt), "--task", "race1", "--iterations", "1", "--out", str(tmp_path / "z"),
-                          "--envs", "2", "--threads", "1", "--no-export", "--grow-obs"])
-    slung_train.main(["--init-from", str(ckpt), "--task", str(task), "--iterations", "1", "--out", str(out),
-                      "--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export", "--grow-obs"])
+        slung_train.main(
+            [
+                "--init-from",
+                str(ckpt),
+                "--task",
+                "race1",
+                "--iterations",
+                "1",
+                "--out",
+                str(tmp_path / "z"),
+                "--envs",
+                "2",
+                "--threads",
+                "1",
+                "--no-export",
+                "--grow-obs",
+            ]
+        )
+    slung_train.main(
+        [
+            "--init-from",
+            str(ckpt),
+            "--task",
+            str(task),
+            "--iterations",
+            "1",
+            "--out",
+            str(out),
+            "--envs",
+            "8",
+            "--steps-per-env",
+            "16",
+            "--threads",
+            "1",
+            "--no-export",
+            "--grow-obs",
+        ]
+    )
     old_actor, _ = slung_export.load_checkpoint(ckpt)
     grown_actor, _ = slung_export.load_checkpoint(out / "init_grown.pt")
     gen = torch.Generator().manual_seed(1)
@@ -133,15 +232,37 @@ def test_init_from_onnx_trains_the_critic_first(run, tmp_path):
     out = tmp_path / "onnx_warm"
     obs = observations()
     want = torch_actions(run["out"] / "model_1.pt", obs)
-    summary = slung_train.main(["--init-from", str(run["onnx"]), "--iterations", "3", "--critic-warmup", "2",
-                                "--out", str(out), "--envs", "8", "--steps-per-env", "16", "--threads", "1",
-                                "--save-interval", "1", "--no-export", "--reset-std", "0.2"])
+    summary = slung_train.main(
+        [
+            "--init-from",
+            str(run["onnx"]),
+            "--iterations",
+            "3",
+            "--critic-warmup",
+            "2",
+            "--out",
+            str(out),
+            "--envs",
+            "8",
+            "--steps-per-env",
+            "16",
+            "--threads",
+            "1",
+            "--save-interval",
+            "1",
+            "--no-export",
+            "--reset-std",
+            "0.2",
+        ]
+    )
     assert summary["first_iteration"] == 0 and summary["total_iterations"] == 3
     assert np.max(np.abs(torch_actions(out / "model_1.pt", obs) - want)) < 1e-3  # normalizer drift only
     warm = torch.load(out / "model_1.pt", weights_only=False)
     init = torch.load(out / "init_from_onnx.pt", weights_only=False)
     assert torch.equal(warm["actor_state_dict"]["mlp.0.weight"], init["actor_state_dict"]["mlp.0.weight"])
-    assert torch.equal(warm["actor_state_dict"]["distribution.std_param"], init["actor_state_dict"]["distribution.std_param"])
+    assert torch.equal(
+        warm["actor_state_dict"]["distribution.std_param"], init["actor_state_dict"]["distribution.std_param"]
+    )
     assert not torch.equal(warm["critic_state_dict"]["mlp.0.weight"], init["critic_state_dict"]["mlp.0.weight"])
     # The actor's Adam moments were measured during the warm-up (rate 0), and the checkpoint
     # stores the optimizer as the one group rsl-rl builds, so that it resumes.
@@ -153,8 +274,22 @@ def test_init_from_onnx_trains_the_critic_first(run, tmp_path):
     assert not torch.equal(last["actor_state_dict"]["mlp.0.weight"], init["actor_state_dict"]["mlp.0.weight"])
     assert last["infos"]["slung"]["init_from"] == str(run["onnx"])
     with pytest.raises(SystemExit, match="--critic-warmup .* must be below --iterations"):
-        slung_train.main(["--init-from", str(run["onnx"]), "--iterations", "2", "--critic-warmup", "2",
-                          "--out", str(tmp_path / "x"), "--envs", "2", "--threads", "1"])
+        slung_train.main(
+            [
+                "--init-from",
+                str(run["onnx"]),
+                "--iterations",
+                "2",
+                "--critic-warmup",
+                "2",
+                "--out",
+                str(tmp_path / "x"),
+                "--envs",
+                "2",
+                "--threads",
+                "1",
+            ]
+        )
     with pytest.raises(SystemExit, match="--critic-warmup needs --init-from"):
         slung_train.main([*ARGS, "--iterations", "2", "--critic-warmup", "1", "--out", str(tmp_path / "y")])
 
@@ -164,8 +299,27 @@ def test_critic_lr_trains_the_critic_at_its_own_rate(run, tmp_path):
     checkpoints store one group at the actor's rate, and --resume --critic-lr splits it again."""
     out = tmp_path / "critic_lr"
     common = ["--envs", "8", "--steps-per-env", "16", "--threads", "1", "--no-export", "--schedule", "fixed"]
-    slung_train.main(["--init-from", str(run["onnx"]), "--iterations", "4", "--critic-warmup", "2", "--out", str(out),
-                      "--save-interval", "1", "--reset-std", "0.2", "--lr", "1e-9", "--critic-lr", "1e-3", *common])
+    slung_train.main(
+        [
+            "--init-from",
+            str(run["onnx"]),
+            "--iterations",
+            "4",
+            "--critic-warmup",
+            "2",
+            "--out",
+            str(out),
+            "--save-interval",
+            "1",
+            "--reset-std",
+            "0.2",
+            "--lr",
+            "1e-9",
+            "--critic-lr",
+            "1e-3",
+            *common,
+        ]
+    )
     init = torch.load(out / "init_from_onnx.pt", weights_only=False)
     warm, last = (torch.load(out / f"model_{i}.pt", weights_only=False) for i in (1, 3))
     for ckpt in (warm, last):
@@ -177,8 +331,21 @@ def test_critic_lr_trains_the_critic_at_its_own_rate(run, tmp_path):
     c1, c3 = warm["critic_state_dict"]["mlp.0.weight"], last["critic_state_dict"]["mlp.0.weight"]
     assert float((c3 - c1).abs().max()) > 1e-4
     resumed = tmp_path / "critic_lr_resumed"
-    slung_train.main(["--resume", str(out / "model_3.pt"), "--iterations", "1", "--out", str(resumed),
-                      "--lr", "1e-9", "--critic-lr", "1e-3", *common])
+    slung_train.main(
+        [
+            "--resume",
+            str(out / "model_3.pt"),
+            "--iterations",
+            "1",
+            "--out",
+            str(resumed),
+            "--lr",
+            "1e-9",
+            "--critic-lr",
+            "1e-3",
+            *common,
+        ]
+    )
     again = torch.load(resumed / "model_4.pt", weights_only=False)
     assert float((again["actor_state_dict"]["mlp.0.weight"] - a3).abs().max()) < 1e-6
     assert float((again["critic_state_dict"]["mlp.0.weight"] - c3).abs().max()) > 1e-4
@@ -196,15 +363,47 @@ def test_anchor_keeps_the_actor_near_its_start(run, tmp_path):
     drift = {}
     for coef in ("0", "100"):
         out = tmp_path / f"anchor{coef}"
-        resume(ckpt, out, "--seed", "0", "--no-export", "--schedule", "fixed", "--lr", "3e-3", "--anchor-coef", coef,
-               iterations=3)
+        resume(
+            ckpt,
+            out,
+            "--seed",
+            "0",
+            "--no-export",
+            "--schedule",
+            "fixed",
+            "--lr",
+            "3e-3",
+            "--anchor-coef",
+            coef,
+            iterations=3,
+        )
         drift[coef] = float(np.sqrt(np.mean((torch_actions(out / "model_4.pt", obs) - start) ** 2)))
     assert drift["0"] > 0.0
     assert drift["100"] < 0.5 * drift["0"], drift
     # After a critic warm-up the start is the warmed-up actor, which has run a forward pass.
-    summary = slung_train.main(["--init-from", str(run["onnx"]), "--iterations", "2", "--critic-warmup", "1",
-                                "--out", str(tmp_path / "anchor_onnx"), "--envs", "8", "--steps-per-env", "16",
-                                "--threads", "1", "--no-export", "--reset-std", "0.2", "--anchor-coef", "1"])
+    summary = slung_train.main(
+        [
+            "--init-from",
+            str(run["onnx"]),
+            "--iterations",
+            "2",
+            "--critic-warmup",
+            "1",
+            "--out",
+            str(tmp_path / "anchor_onnx"),
+            "--envs",
+            "8",
+            "--steps-per-env",
+            "16",
+            "--threads",
+            "1",
+            "--no-export",
+            "--reset-std",
+            "0.2",
+            "--anchor-coef",
+            "1",
+        ]
+    )
     assert summary["total_iterations"] == 2 and Path(summary["checkpoint"]).is_file()
     with pytest.raises(SystemExit, match="--anchor-coef must be finite and at least 0"):
         slung_train.main([*ARGS, "--iterations", "1", "--out", str(tmp_path / "a"), "--anchor-coef", "-1"])

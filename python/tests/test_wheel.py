@@ -13,11 +13,11 @@ import os
 import shutil
 import subprocess
 import sys
-import tomllib
 import zipfile
 from pathlib import Path
 
 import pytest
+import tomllib
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -71,11 +71,13 @@ def test_wheel_installs_into_a_fresh_venv_and_imports_both(wheel: Path, tmp_path
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     py = venv / "bin" / "python"
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV", "PYTHONHOME")}
-    install = subprocess.run([str(py), "-m", "pip", "install", "--quiet", str(wheel)], env=env,
-                             capture_output=True, text=True, timeout=900)
-    assert install.returncode == 0, f"pip install {wheel.name} failed:\n{install.stdout[-3000:]}\n{install.stderr[-3000:]}"
-    probe = subprocess.run([str(py), "-c", PROBE], cwd=tmp_path, env=env, capture_output=True, text=True,
-                           timeout=300)
+    install = subprocess.run(
+        [str(py), "-m", "pip", "install", "--quiet", str(wheel)], env=env, capture_output=True, text=True, timeout=900
+    )
+    assert install.returncode == 0, (
+        f"pip install {wheel.name} failed:\n{install.stdout[-3000:]}\n{install.stderr[-3000:]}"
+    )
+    probe = subprocess.run([str(py), "-c", PROBE], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert probe.returncode == 0, f"import in the fresh venv failed:\n{probe.stderr[-3000:]}"
     got = json.loads(probe.stdout.strip().splitlines()[-1])
     site = Path(got["prefix"]).resolve()

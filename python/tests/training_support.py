@@ -16,7 +16,20 @@ from slung_train import train as slung_train
 from slung_train.env import SlungVecEnv
 
 TOL = 1e-5
-ARGS = ["--task", "hover1", "--envs", "8", "--steps-per-env", "16", "--seed", "0", "--threads", "1", "--save-interval", "1"]
+ARGS = [
+    "--task",
+    "hover1",
+    "--envs",
+    "8",
+    "--steps-per-env",
+    "16",
+    "--seed",
+    "0",
+    "--threads",
+    "1",
+    "--save-interval",
+    "1",
+]
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +46,8 @@ def observations(num: int = 64) -> np.ndarray:
     rows = [env.get_observations()["policy"].numpy()]
     gen = torch.Generator().manual_seed(0)
     for _ in range(5):
-        obs, _, _, _ = env.step(torch.rand(env.num_envs, env.num_actions, generator=gen) * 2 - 1)
-    rows.append(obs["policy"].numpy())
+        step_obs, _, _, _ = env.step(torch.rand(env.num_envs, env.num_actions, generator=gen) * 2 - 1)
+    rows.append(step_obs["policy"].numpy())
     obs = np.concatenate(rows)[:num]
     obs[-4:] *= 10.0
     return np.ascontiguousarray(obs, dtype=np.float32)
@@ -51,5 +64,20 @@ def torch_actions(checkpoint: Path, obs: np.ndarray) -> np.ndarray:
 def resume(ckpt: Path, out: Path, *extra: str, iterations: int = 1) -> dict:
     """`slung_train.main` resuming `ckpt` into `out` for `iterations` on the tests' small batch
     (8 envs × 16 steps, one thread), with `extra` arguments; returns the run's summary."""
-    return slung_train.main(["--resume", str(ckpt), "--iterations", str(iterations), "--out", str(out),
-                             "--envs", "8", "--steps-per-env", "16", "--threads", "1", *extra])
+    return slung_train.main(
+        [
+            "--resume",
+            str(ckpt),
+            "--iterations",
+            str(iterations),
+            "--out",
+            str(out),
+            "--envs",
+            "8",
+            "--steps-per-env",
+            "16",
+            "--threads",
+            "1",
+            *extra,
+        ]
+    )

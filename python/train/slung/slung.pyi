@@ -2,6 +2,7 @@
 mlp.rs, dynamics.rs)."""
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -43,7 +44,7 @@ class VecEnv:
     @property
     def gravity_mps2(self) -> float: ...
     @property
-    def track(self) -> dict[str, object] | None:
+    def track(self) -> dict[str, Any] | None:
         """The race task's resolved track (`name`, `start`, `arena_min`, `arena_max`, `gates`
         with `centre`, `axes`, `half_size`, `frame`), or None for a hover task."""
     @property
@@ -169,13 +170,13 @@ class Dynamics:
     @property
     def task_name(self) -> str | None: ...
     @property
-    def track(self) -> dict[str, object] | None:
+    def track(self) -> dict[str, Any] | None:
         """The race task's track (the dict of ``VecEnv.track``), or None."""
     @property
     def nominal_start(self) -> npt.NDArray[np.float64] | None:
         """The race task's nominal start state (at rest, hover formation, start yaw), or None."""
     @property
-    def params(self) -> dict[str, object]:
+    def params(self) -> dict[str, Any]:
         """``n``, ``gravity`` [m/s²], ``payload_mass`` [kg], ``payload_inertia`` (3×3 rows)
         [kg m²], ``quads`` (list of dicts: ``mass``, ``inertia``, ``link_length`` [m],
         ``attachment`` [m, payload frame]), ``arm_length`` [m], ``mixer_d`` (arm / √2) [m],
@@ -183,9 +184,7 @@ class Dynamics:
         ``max_body_rate`` [rad/s]."""
     def flat_state(self, spec: str) -> npt.NDArray[np.float64]:
         """A scenario's / plan node's `state` object (JSON text) as the flat state."""
-    def derivative(
-        self, state: npt.ArrayLike, input: npt.ArrayLike, mode: str = "wrench"
-    ) -> npt.NDArray[np.float64]:
+    def derivative(self, state: npt.ArrayLike, input: npt.ArrayLike, mode: str = "wrench") -> npt.NDArray[np.float64]:
         """d state / dt, float64[state_dim]. ``input``: float64[4 n], per quad [f, Mx, My, Mz]
         [N, N m body] (``mode="wrench"``) or [f_cmd, wx, wy, wz] [N, rad/s] (``"rates"``)."""
     def link_tensions(
@@ -198,8 +197,6 @@ class Dynamics:
         """The wrench each quad gets, float64[4 n] (the rate controller's, for ``"rates"``)."""
     def wrench_from_motors(self, motors: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """float64[4 n] motor thrusts [N] (X mixer order) -> float64[4 n] [f, Mx, My, Mz]."""
-    def motors_from_wrench(
-        self, wrench: npt.ArrayLike, saturate: bool = False
-    ) -> npt.NDArray[np.float64]:
+    def motors_from_wrench(self, wrench: npt.ArrayLike, saturate: bool = False) -> npt.NDArray[np.float64]:
         """float64[4 n] [f, Mx, My, Mz] -> float64[4 n] motor thrusts [N]; exact, or through the
         motor limits (``saturate=True``, as the rates path applies them)."""

@@ -13,7 +13,8 @@ point mass on this solver, its thrust turning at most 11.3 rad/s, 20 intervals a
 (`--no-pointmass`) straight lines through the gate centres. `--model pointmass`
 (`slung_plan.pointmass`): the point mass on the same grid, from straight lines
 (`--speed`), optionally with `--max-turn-rate` and `--thrust-scale` (a demo line flown below
-the full thrust; its `laps` are training demo starts: `python -m slung_train.train --demo`). Exit code 0 only when IPOPT reports success; a
+the full thrust; its `laps` are training demo starts: `python -m slung_train.train --demo`).
+Exit code 0 only when IPOPT reports success; a
 solve that did not converge says so (its status, on stderr too) and reports no lap time
 (`lap_time_s` null; the unconverged iterate's in `unconverged_lap_time_s`). The JSON has
 `"lap"` ("first" or "flying") and `"model"` ("full" or "pointmass").
@@ -25,14 +26,13 @@ import argparse
 import json
 import os
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 import slung
 from slung_plan import ocp, pointmass, report, warm_start
 from slung_plan.model import params_of
-
 
 #: The warm start's bound on how fast the point mass's thrust turns [rad/s]: 8 rad/s about
 #: both tilt axes at once (8√2).
@@ -51,38 +51,64 @@ def _pointmass_lap(dyn: slung.Dynamics, task: str, path: str | None, opt: ocp.Op
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise SystemExit(f"--pointmass {path}: not a point-mass result with `laps` ({e!r})") from None
         if lap not in laps:
-            raise SystemExit(f"--pointmass {path}: has no `{lap}` lap (has: {', '.join(laps) or 'none'}); solve "
-                             f"one with `slung plan --task {task} --model pointmass --lap {lap} --max-turn-rate 11.3 "
-                             f"--intervals 20 --json FILE`")
+            raise SystemExit(
+                f"--pointmass {path}: has no `{lap}` lap (has: {', '.join(laps) or 'none'}); solve "
+                f"one with `slung plan --task {task} --model pointmass --lap {lap} --max-turn-rate 11.3 "
+                f"--intervals 20 --json FILE`"
+            )
         return laps[lap]
     pm = pointmass.PointMass.of(params_of(dyn))
     pm_opt = ocp.Options(intervals=20, lap=lap, margin=opt.margin, max_turn_rate=WARM_START_TURN_RATE)
-    sol, _ = pointmass.plan(pm, dyn.track, pm_opt, 5.0)
+    sol, _ = pointmass.plan(pm, ocp.track_of(dyn), pm_opt, 5.0)
     if not sol.success:
-        raise SystemExit(f"the point-mass warm start did not converge ({sol.status}); pass --pointmass FILE "
-                         "or --no-pointmass")
-    return pointmass.result(pm, dyn.track, sol, pm_opt)["laps"][lap]
+        raise SystemExit(
+            f"the point-mass warm start did not converge ({sol.status}); pass --pointmass FILE or --no-pointmass"
+        )
+    return pointmass.result(pm, ocp.track_of(dyn), sol, pm_opt)["laps"][lap]
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m slung_plan", description=__doc__.split("\n\n")[0])
     p.add_argument("--task", required=True, help="race task: built-in name or task TOML path")
-    p.add_argument("--lap", choices=list(ocp.LAPS), default="first",
-                   help="first lap from the nominal start at rest, or the flying (periodic) lap from gate 1 to gate 1")
-    p.add_argument("--model", choices=["full", "pointmass"], default="full",
-                   help="the full model (payload, links, quads) or the point mass (the system's mass and summed thrust, no attitude)")
-    p.add_argument("--max-turn-rate", type=float, default=None, metavar="RAD_S",
-                   help="point mass only: bound how fast the thrust direction turns [rad/s]")
-    p.add_argument("--thrust-scale", type=float, default=1.0, metavar="S",
-                   help="point mass only: its thrust bound is S times the system's (0 < S <= 1)")
+    p.add_argument(
+        "--lap",
+        choices=list(ocp.LAPS),
+        default="first",
+        help="first lap from the nominal start at rest, or the flying (periodic) lap from gate 1 to gate 1",
+    )
+    p.add_argument(
+        "--model",
+        choices=["full", "pointmass"],
+        default="full",
+        help="the full model (payload, links, quads) or the point mass "
+        "(the system's mass and summed thrust, no attitude)",
+    )
+    p.add_argument(
+        "--max-turn-rate",
+        type=float,
+        default=None,
+        metavar="RAD_S",
+        help="point mass only: bound how fast the thrust direction turns [rad/s]",
+    )
+    p.add_argument(
+        "--thrust-scale",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="point mass only: its thrust bound is S times the system's (0 < S <= 1)",
+    )
     p.add_argument("--intervals", type=int, default=10, help="shooting intervals per gate-to-gate phase")
     p.add_argument("--rk4-steps", type=int, default=4, help="RK4 steps per interval")
     p.add_argument("--margin", type=float, default=0.0, help="shrink every opening by M [m] per side")
     p.add_argument("--cables", action="store_true", help="every link tension ≥ 0")
     p.add_argument("--max-tension", type=float, default=None, help="every link tension ≤ N [N]")
-    p.add_argument("--tension-at", choices=list(ocp.TENSION_AT), default="nodes",
-                   help="where --cables and --max-tension hold: at the nodes, or at every RK4 step's start "
-                        "within each interval too (between nodes a node-bounded lap can still push)")
+    p.add_argument(
+        "--tension-at",
+        choices=list(ocp.TENSION_AT),
+        default="nodes",
+        help="where --cables and --max-tension hold: at the nodes, or at every RK4 step's start "
+        "within each interval too (between nodes a node-bounded lap can still push)",
+    )
     p.add_argument("--smoothing", type=float, default=0.0, help="weight of squared motor-thrust changes")
     p.add_argument("--max-iter", type=int, default=1000)
     p.add_argument("--time-scale", type=float, default=1.0, help="stretch the point-mass lap's times")
@@ -90,9 +116,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-pointmass", action="store_true", help="warm-start from straight lines instead")
     p.add_argument("--speed", type=float, default=5.0, help="straight-line guess speed [m/s]")
     p.add_argument("--jit", action="store_true", help="compile the NLP to C with gcc (much faster iterations)")
-    p.add_argument("--expand", action="store_true",
-                   help="expand the NLP to one SX graph: about 2× faster iterations for n = 1, but memory grows "
-                        "fast with n (race3 at 16 intervals per phase took > 18 GB)")
+    p.add_argument(
+        "--expand",
+        action="store_true",
+        help="expand the NLP to one SX graph: about 2× faster iterations for n = 1, but memory grows "
+        "fast with n (race3 at 16 intervals per phase took > 18 GB)",
+    )
     p.add_argument("--print-level", type=int, default=5, help="IPOPT's print level")
     p.add_argument("--json", default=None, metavar="OUT", help="write the result (with every node) here")
     return p
@@ -103,11 +132,16 @@ def _check(args: argparse.Namespace) -> None:
     if args.intervals < 1:
         raise SystemExit(f"--intervals must be at least 1, got {args.intervals}")
     if args.model == "pointmass":  # (--no-pointmass is what it does anyway: straight lines)
-        full_only = {"--cables": args.cables, "--max-tension": args.max_tension is not None,
-                     "--tension-at": args.tension_at != "nodes",
-                     "--smoothing": args.smoothing != 0.0, "--pointmass": args.pointmass is not None,
-                     "--time-scale": args.time_scale != 1.0,
-                     "--jit": args.jit, "--expand": args.expand}
+        full_only = {
+            "--cables": args.cables,
+            "--max-tension": args.max_tension is not None,
+            "--tension-at": args.tension_at != "nodes",
+            "--smoothing": args.smoothing != 0.0,
+            "--pointmass": args.pointmass is not None,
+            "--time-scale": args.time_scale != 1.0,
+            "--jit": args.jit,
+            "--expand": args.expand,
+        }
         bad = [k for k, v in full_only.items() if v]
         if bad:
             raise SystemExit(f"{', '.join(bad)}: only with --model full")
@@ -123,11 +157,21 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def _options(args: argparse.Namespace) -> ocp.Options:
-    return ocp.Options(intervals=args.intervals, lap=args.lap, rk4_steps=args.rk4_steps, margin=args.margin,
-                       cables=args.cables, max_tension=args.max_tension, tension_at=args.tension_at,
-                       smoothing=args.smoothing,
-                       max_iter=args.max_iter, print_level=args.print_level, jit=args.jit,
-                       expand=args.expand, max_turn_rate=args.max_turn_rate)
+    return ocp.Options(
+        intervals=args.intervals,
+        lap=args.lap,
+        rk4_steps=args.rk4_steps,
+        margin=args.margin,
+        cables=args.cables,
+        max_tension=args.max_tension,
+        tension_at=args.tension_at,
+        smoothing=args.smoothing,
+        max_iter=args.max_iter,
+        print_level=args.print_level,
+        jit=args.jit,
+        expand=args.expand,
+        max_turn_rate=args.max_turn_rate,
+    )
 
 
 Solved = tuple[dict, ocp.Solution, Callable[[], list]]
@@ -137,11 +181,13 @@ def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> So
     """Solves the full model's lap: (the result without nodes, the solution, the nodes' maker)."""
     p, start = params_of(dyn), np.array(dyn.nominal_start)
     if args.no_pointmass:
-        guess = warm_start.straight_lines(p, start, ocp.gates_of(dyn.track), args.intervals, args.speed, args.lap)
+        guess = warm_start.straight_lines(
+            p, start, ocp.gates_of(ocp.track_of(dyn)), args.intervals, args.speed, args.lap
+        )
     else:
         lap = _pointmass_lap(dyn, args.task, args.pointmass, opt)
         guess = warm_start.from_pointmass(p, start, lap, args.intervals, args.time_scale, args.lap)
-    prob = ocp.build(p, dyn.track, start, opt)
+    prob = ocp.build(p, ocp.track_of(dyn), start, opt)
     sol = ocp.solve(prob, guess, opt)
     out = report.summary(dyn, p, sol, opt)
     return out, sol, lambda: report.nodes(dyn, p, sol, opt)
@@ -150,8 +196,8 @@ def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> So
 def _pointmass(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> Solved:
     """Solves the point mass's lap: (the result without nodes, the solution, the nodes' maker)."""
     pm = pointmass.PointMass.of(params_of(dyn), args.thrust_scale)
-    sol, free = pointmass.plan(pm, dyn.track, opt, args.speed)
-    out = pointmass.result(pm, dyn.track, sol, opt)
+    sol, free = pointmass.plan(pm, ocp.track_of(dyn), opt, args.speed)
+    out = pointmass.result(pm, ocp.track_of(dyn), sol, opt)
     nodes = out.pop("nodes")
     if free is not None:
         out["free_lap_time_s"] = free.lap_time_s if free.success else None

@@ -36,8 +36,9 @@ The functions accept CasADi SX or MX (or numpy, through DM) expressions.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -71,7 +72,7 @@ class SystemParams:
     max_body_rate: np.ndarray  # (3,) [rad/s, body x, y, z]
 
     @classmethod
-    def from_dict(cls, params: Mapping[str, Any]) -> "SystemParams":
+    def from_dict(cls, params: Mapping[str, Any]) -> SystemParams:
         """From `slung.Dynamics(...).params`."""
         quads = tuple(
             QuadParams(
@@ -222,11 +223,7 @@ def _payload_accelerations(p: SystemParams, r0: Any, w0: Any, links: _Links) -> 
         q, m, l = links.q[i], qp.mass, qp.link_length
         qq = ca.mtimes(q, q.T)
         rho_hat = hat(ca.DM(qp.attachment))
-        b = (
-            ca.mtimes(qq, links.u[i])
-            - m * l * ca.sumsqr(links.omega[i]) * q
-            - m * ca.mtimes(qq, links.centripetal[i])
-        )
+        b = ca.mtimes(qq, links.u[i]) - m * l * ca.sumsqr(links.omega[i]) * q - m * ca.mtimes(qq, links.centripetal[i])
         m_q = m_q + m * qq
         a12 = a12 - m * ca.mtimes([qq, r0, rho_hat])
         a21 = a21 + m * ca.mtimes([rho_hat, r0.T, qq])
@@ -242,8 +239,7 @@ def _link_accelerations(p: SystemParams, y: Any, w0dot: Any, r0: Any, links: _Li
     """a_i = y - R0 hat(rho_i) Omega0dot + R0 hat(Omega0)² rho_i: the attachment point's
     acceleration plus g e3 [m/s², world]."""
     return [
-        y - ca.mtimes([r0, hat(ca.DM(qp.attachment)), w0dot]) + links.centripetal[i]
-        for i, qp in enumerate(p.quads)
+        y - ca.mtimes([r0, hat(ca.DM(qp.attachment)), w0dot]) + links.centripetal[i] for i, qp in enumerate(p.quads)
     ]
 
 

@@ -46,7 +46,6 @@ import numpy as np
 from slung_plan.model import SystemParams, evaluate, link_offset, project, quad_offset, wrench_from_motors
 from slung_plan.warm_start import Guess
 
-
 #: Where `cables` and `max_tension` hold: at every node (each interval's start, with its
 #: thrusts), or at the start of every RK4 step inside each interval too ("steps"; between the
 #: nodes a lap bounded at nodes only can still push: docs/plan.md).
@@ -63,12 +62,17 @@ class Gate:
     half: np.ndarray
 
 
+def track_of(dynamics: Any) -> dict:
+    """The race track of a `slung.Dynamics` built from a race task (ValueError otherwise)."""
+    track = dynamics.track
+    if track is None:
+        raise ValueError(f"{dynamics.task_name or 'the system'} is not a race task (no track)")
+    return track
+
+
 def gates_of(track: dict) -> list[Gate]:
     """The gates of a `slung.Dynamics(...).track` dict, in passing order."""
-    return [
-        Gate(np.array(g["centre"]), np.array(g["axes"]).T, np.array(g["half_size"]))
-        for g in track["gates"]
-    ]
+    return [Gate(np.array(g["centre"]), np.array(g["axes"]).T, np.array(g["half_size"])) for g in track["gates"]]
 
 
 LAPS = ("first", "flying")
@@ -208,15 +212,20 @@ def periodic_residual(p: SystemParams, x0: Any, xm: Any) -> Any:
         rows.append(xm[lo : lo + 6] - x0[lo : lo + 6])
     for i in range(p.n):
         qo = quad_offset(p.n, i)
-        rows += [ca.sumsqr(x0[qo : qo + 4]) - 1.0, quat_rotation_residual(x0[qo : qo + 4], xm[qo : qo + 4]),
-                 xm[qo + 4 : qo + 7] - x0[qo + 4 : qo + 7]]
+        rows += [
+            ca.sumsqr(x0[qo : qo + 4]) - 1.0,
+            quat_rotation_residual(x0[qo : qo + 4], xm[qo : qo + 4]),
+            xm[qo + 4 : qo + 7] - x0[qo + 4 : qo + 7],
+        ]
     return ca.vertcat(*rows)
 
 
 def _flying_rows(p: SystemParams, gates: list[Gate], X: Any, n_i: int, margin: float) -> tuple[list, list, list]:
     """The flying lap's gate and seam constraints: gate 1 at X_0, gate j + 1 at the end of
     phase j (j = 1 … K − 1), and X_M repeating X_0 (`periodic_residual`)."""
-    g, lbg, ubg = [], [], []
+    g: list[Any] = []
+    lbg: list[Any] = []
+    ubg: list[Any] = []
     for j, gate in enumerate(gates):
         rows, lo, hi = _gate_rows(gate, X[:, j * n_i], margin)
         g.append(ca.vertcat(*rows))
@@ -229,8 +238,7 @@ def _flying_rows(p: SystemParams, gates: list[Gate], X: Any, n_i: int, margin: f
     return g, lbg, ubg
 
 
-def _first_node_bounds(p: SystemParams, start: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, k: int,
-                       lap: str) -> None:
+def _first_node_bounds(p: SystemParams, start: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, k: int, lap: str) -> None:
     """First lap: X_0 is `start`. Flying lap: X_0 is free but, when the payload decouples, its
     attitude and rates are the start's."""
     nx = p.state_dim
@@ -252,10 +260,11 @@ def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Prob
     U = ca.MX.sym("U", nu, m)
     dt = ca.horzcat(*[ca.repmat(T[j] / n_i, 1, n_i) for j in range(k)])
     x_next, step_tensions = rk4_function(p, opt.rk4_steps).map(m)(X[:, :-1], U, dt)
-    g, lbg, ubg = [ca.vec(x_next - X[:, 1:])], [np.zeros(m * nx)], [np.zeros(m * nx)]
+    g: list[Any] = [ca.vec(x_next - X[:, 1:])]
+    lbg: list[Any] = [np.zeros(m * nx)]
+    ubg: list[Any] = [np.zeros(m * nx)]
     if opt.lap == "flying":
-        rows = _flying_rows(p, gates, X, n_i, opt.margin)
-        for acc, new in zip((g, lbg, ubg), rows):
+        for acc, new in zip((g, lbg, ubg), _flying_rows(p, gates, X, n_i, opt.margin)):
             acc += new
     else:
         for j, gate in enumerate(gates):
@@ -268,10 +277,10 @@ def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Prob
             tension, _ = tension_function(p).map(m)(X[:, :-1], U)
         else:
             tension = step_tensions
-        rows = tension.numel()
+        count = tension.numel()
         g.append(ca.vec(tension))
-        lbg.append(np.full(rows, 0.0 if opt.cables else -np.inf))
-        ubg.append(np.full(rows, np.inf if opt.max_tension is None else opt.max_tension))
+        lbg.append(np.full(count, 0.0 if opt.cables else -np.inf))
+        ubg.append(np.full(count, np.inf if opt.max_tension is None else opt.max_tension))
     f = ca.sum1(T)
     if opt.smoothing > 0.0:
         f = f + opt.smoothing * ca.sumsqr(ca.diff(U, 1, 1)) / p.max_motor_thrust**2
@@ -313,7 +322,7 @@ def solve(prob: Problem, guess: Guess, opt: Options) -> Solution:
     """Runs IPOPT (MUMPS, exact Hessian) on `prob` from `guess`. The wall time counts the
     solver's setup (derivatives, and the C compilation with `jit`) and the iterations."""
     ipopt = {"max_iter": opt.max_iter, "tol": opt.tol, "print_level": opt.print_level, **opt.ipopt}
-    settings = {"ipopt": ipopt, "print_time": opt.print_time, "expand": opt.expand}
+    settings: dict[str, Any] = {"ipopt": ipopt, "print_time": opt.print_time, "expand": opt.expand}
     if opt.jit:
         settings.update(jit=True, compiler="shell", jit_options={"flags": ["-O1"], "compiler": "gcc"})
     begin = time.perf_counter()

@@ -51,7 +51,7 @@ class PointMass:
     gravity: float
 
     @classmethod
-    def of(cls, p: SystemParams, thrust_scale: float = 1.0) -> "PointMass":
+    def of(cls, p: SystemParams, thrust_scale: float = 1.0) -> PointMass:
         """The point mass of system `p`, its thrust bound `thrust_scale` times the quads' sum."""
         return cls(p.total_mass, thrust_scale * 4 * p.n * p.max_motor_thrust / p.total_mass, p.gravity)
 
@@ -90,7 +90,9 @@ def _thrust_rows(pm: PointMass, U: Any, dt: Any, opt: Options) -> tuple[list, li
 def _gate_and_seam_rows(gates: list[Gate], X: Any, n_i: int, opt: Options) -> tuple[list, list, list]:
     """Gate k at the end of its phase (first lap), or gate 1 at node 0, gates 2 … K at the
     phase ends and the last node repeating node 0 (flying lap)."""
-    g, lbg, ubg = [], [], []
+    g: list[Any] = []
+    lbg: list[Any] = []
+    ubg: list[Any] = []
     if opt.lap == "first":
         ends = [(gate, X[:, (j + 1) * n_i]) for j, gate in enumerate(gates)]
     else:
@@ -125,7 +127,9 @@ def build(pm: PointMass, track: dict, opt: Options) -> Problem:
     T, X, U = ca.MX.sym("T", k), ca.MX.sym("X", nx, m + 1), ca.MX.sym("U", nu, m)
     dt = ca.horzcat(*[ca.repmat(T[j] / n_i, 1, n_i) for j in range(k)])
     nxt = step_function(pm).map(m)(X[:, :-1], thrust_of(U, turn), dt)
-    g, lbg, ubg = [ca.vec(nxt - X[:, 1:])], [np.zeros(m * nx)], [np.zeros(m * nx)]
+    g: list[Any] = [ca.vec(nxt - X[:, 1:])]
+    lbg: list[Any] = [np.zeros(m * nx)]
+    ubg: list[Any] = [np.zeros(m * nx)]
     for rows in (_gate_and_seam_rows(gates, X, n_i, opt), _thrust_rows(pm, U, dt, opt)):
         for acc, new in zip((g, lbg, ubg), rows):
             acc += new
@@ -150,12 +154,12 @@ def straight_lines(pm: PointMass, track: dict, opt: Options, speed: float) -> Gu
     points = [np.array(track["start"], dtype=float)] + centres if opt.lap == "first" else centres + centres[:1]
     durations = np.array([max(np.linalg.norm(b - a) / speed, 0.2) for a, b in zip(points, points[1:])])
     durations = np.minimum(durations, max_phase(opt))
-    states = []
+    rows: list[np.ndarray] = []
     for a, b, t in zip(points, points[1:], durations):
         v = (b - a) / t
-        states += [np.concatenate([a + v * t * j / opt.intervals, v]) for j in range(opt.intervals)]
-    states.append(states[0] if opt.lap == "flying" else np.concatenate([points[-1], states[-1][3:]]))
-    states = np.array(states)
+        rows += [np.concatenate([a + v * t * j / opt.intervals, v]) for j in range(opt.intervals)]
+    rows.append(rows[0] if opt.lap == "flying" else np.concatenate([points[-1], rows[-1][3:]]))
+    states = np.array(rows)
     if opt.lap == "first":
         states[0, 3:] = 0.0
     controls = np.tile([0.0, 0.0, pm.gravity], (len(states) - 1, 1))
@@ -204,8 +208,15 @@ def passages(track: dict, sol: Solution, opt: Options) -> list[dict]:
     for j, g in enumerate(order):
         x = sol.states[(j + 1) * n_i]
         local = gates[g].axes.T @ (x[0:3] - gates[g].centre)
-        out.append({"gate": g + 1, "time_s": float(times[j]), "speed_mps": float(np.linalg.norm(x[3:6])),
-                    "offset_y_m": float(local[1]), "offset_z_m": float(local[2])})
+        out.append(
+            {
+                "gate": g + 1,
+                "time_s": float(times[j]),
+                "speed_mps": float(np.linalg.norm(x[3:6])),
+                "offset_y_m": float(local[1]),
+                "offset_z_m": float(local[2]),
+            }
+        )
     return out
 
 
@@ -224,21 +235,39 @@ def result(pm: PointMass, track: dict, sol: Solution, opt: Options) -> dict:
             node["thrust_n"] = (pm.mass * acc[j]).tolist()
             phase = j // opt.intervals
             gate = phase if opt.lap == "first" else (phase + 1) % n_gates
-            samples.append({"time_s": float(times[j]), "position_m": x[0:3].tolist(),
-                            "velocity_mps": x[3:6].tolist(), "thrust_acc_mps2": acc[j].tolist(),
-                            "next_gate": gate})
+            samples.append(
+                {
+                    "time_s": float(times[j]),
+                    "position_m": x[0:3].tolist(),
+                    "velocity_mps": x[3:6].tolist(),
+                    "thrust_acc_mps2": acc[j].tolist(),
+                    "next_gate": gate,
+                }
+            )
         nodes.append(node)
     norms = np.linalg.norm(acc, axis=1)
-    lap = {"lap": opt.lap, "time_s": sol.lap_time_s, "thrust_to_weight": pm.thrust_to_weight,
-           "nodes_per_segment": opt.intervals, "max_turn_rate": opt.max_turn_rate,
-           "turn_rate_reached": turn_rate_reached(sol, opt), "max_violation": sol.max_violation,
-           "passages": passages(track, sol, opt), "trajectory": samples}
+    lap = {
+        "lap": opt.lap,
+        "time_s": sol.lap_time_s,
+        "thrust_to_weight": pm.thrust_to_weight,
+        "nodes_per_segment": opt.intervals,
+        "max_turn_rate": opt.max_turn_rate,
+        "turn_rate_reached": turn_rate_reached(sol, opt),
+        "max_violation": sol.max_violation,
+        "passages": passages(track, sol, opt),
+        "trajectory": samples,
+    }
     return {
         "lap_time_s": sol.lap_time_s,
         "phase_times_s": sol.durations.tolist(),
-        "solver": {"status": sol.status, "success": sol.success, "iterations": sol.iterations,
-                   "max_violation": sol.max_violation, "wall_time_s": sol.wall_time_s,
-                   "setup_time_s": sol.setup_time_s},
+        "solver": {
+            "status": sol.status,
+            "success": sol.success,
+            "iterations": sol.iterations,
+            "max_violation": sol.max_violation,
+            "wall_time_s": sol.wall_time_s,
+            "setup_time_s": sol.setup_time_s,
+        },
         "mass_kg": pm.mass,
         "thrust_to_weight": pm.thrust_to_weight,
         "thrust_acc_max_mps2": pm.a_max,

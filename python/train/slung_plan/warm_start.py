@@ -16,8 +16,9 @@ formation on the line at gate 1, and the last node repeats it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -116,10 +117,7 @@ def from_pointmass(
 
     times = node_times(durations, intervals)
     states = np.stack(
-        [
-            _formation_state(p, start, at("position_m", t), at("velocity_mps", t) / time_scale, thrust(t))
-            for t in times
-        ]
+        [_formation_state(p, start, at("position_m", t), at("velocity_mps", t) / time_scale, thrust(t)) for t in times]
     )
     if kind == "flying":
         states[-1] = states[0]
@@ -145,14 +143,14 @@ def straight_lines(
     else:
         points = [start[0:3]] + [g.centre for g in gates]
     durations = np.array([max(np.linalg.norm(b - a) / speed, 0.2) for a, b in zip(points, points[1:])])
-    states = []
+    rows: list[np.ndarray] = []
     for k, (a, b) in enumerate(zip(points, points[1:])):
         v = (b - a) / durations[k]
         for j in range(intervals):
-            states.append(_formation_state(p, start, a + v * durations[k] * j / intervals, v, np.array([0, 0, 1.0])))
+            rows.append(_formation_state(p, start, a + v * durations[k] * j / intervals, v, np.array([0, 0, 1.0])))
     v_end = (points[-1] - points[-2]) / durations[-1]
-    states.append(_formation_state(p, start, points[-1], v_end, np.array([0, 0, 1.0])))
-    states = np.stack(states)
+    rows.append(_formation_state(p, start, points[-1], v_end, np.array([0, 0, 1.0])))
+    states = np.stack(rows)
     if kind == "flying":
         states[-1] = states[0]
     else:

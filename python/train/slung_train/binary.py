@@ -38,7 +38,9 @@ def find(explicit: str | os.PathLike[str] | None = None) -> Path:
     if given:
         path = Path(given)
         if not path.is_file():
-            raise BinaryNotFound(f"the slung binary {path} (from {'--slung' if explicit else '$SLUNG_BIN'}) does not exist")
+            raise BinaryNotFound(
+                f"the slung binary {path} (from {'--slung' if explicit else '$SLUNG_BIN'}) does not exist"
+            )
         return path
     looked = candidates()
     found = [p for p in looked if p.is_file()]

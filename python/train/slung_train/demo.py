@@ -2,7 +2,8 @@
 kind of reference lap:
 
 - a point-mass line (a `slung plan --model pointmass --json` result, or one of the retired
-  hand-written solver's, `experiments/tools/pointmass_lbfgs`): its `trajectory` samples, payload position, velocity and thrust
+  hand-written solver's, `experiments/tools/pointmass_lbfgs`): its `trajectory` samples, payload
+  position, velocity and thrust
   direction, as `slung.VecEnv.set_demo_starts` takes them (`load_demo_starts`); the env builds
   the formation around each;
 - a full-model lap (a `slung plan --json` result, `"model": "full"`): its nodes as whole
@@ -98,7 +99,9 @@ def load_plan_states(path: str, dynamics: Any) -> dict:
     track = dynamics.track
     if track is None or len(track["gates"]) != phases:
         have = "no track" if track is None else f"{len(track['gates'])} gates"
-        raise ValueError(f"{path}: a lap through {phases} gates (task {data.get('task')!r}); the training task has {have}")
+        raise ValueError(
+            f"{path}: a lap through {phases} gates (task {data.get('task')!r}); the training task has {have}"
+        )
     nodes = data["nodes"]
     gates = plan_next_gates(len(nodes), phases, data.get("lap", "first"))
     states = []
@@ -118,7 +121,7 @@ class Demo:
     kind: str
     arrays: dict
 
-    def keep_gates(self, gates: list[int]) -> "Demo":
+    def keep_gates(self, gates: list[int]) -> Demo:
         """Only the starts flying toward `gates` (0-based); ValueError when none is left."""
         import numpy as np
 

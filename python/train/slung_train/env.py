@@ -72,7 +72,9 @@ class SlungVecEnv(VecEnv):
     ) -> None:
         if log_interval < 1:
             raise ValueError(f"log_interval must be >= 1, got {log_interval}")
-        self.raw = slung.VecEnv(task, num_envs=num_envs, seed=seed, threads=threads, mode=mode, overrides=list(overrides))
+        self.raw = slung.VecEnv(
+            task, num_envs=num_envs, seed=seed, threads=threads, mode=mode, overrides=list(overrides)
+        )
         self.num_envs = self.raw.num_envs
         self.num_obs = self.raw.num_obs
         self.num_actions = self.raw.num_actions

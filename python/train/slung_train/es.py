@@ -116,7 +116,10 @@ class Population:
         self.sizes = [a.size for a in tensors]
         #: per-entry scale: the RMS of the tensor the entry belongs to (at least 1e-3)
         self.scale = np.concatenate(
-            [np.full(a.size, max(float(np.sqrt(np.mean(a.astype(np.float64) ** 2))), 1e-3), np.float32) for a in tensors]
+            [
+                np.full(a.size, max(float(np.sqrt(np.mean(a.astype(np.float64) ** 2))), 1e-3), np.float32)
+                for a in tensors
+            ]
         )
         self.theta0 = self.flat(self.layers)
 
@@ -135,7 +138,7 @@ class Population:
         """`theta` of shape (P, n) as per-member layers [(W (P, out, in), b (P, out))]."""
         tensors, k = [], 0
         for shape, n in zip(self.shapes, self.sizes):
-            tensors.append(theta[:, k:k + n].reshape(theta.shape[0], *shape))
+            tensors.append(theta[:, k : k + n].reshape(theta.shape[0], *shape))
             k += n
         return list(zip(tensors[0::2], tensors[1::2]))
 
@@ -143,8 +146,12 @@ class Population:
         """The exact MLP of the P members `theta` (P, n) (`slung_train.policy.members`), split
         into `threads` groups of members evaluated at once: build once per generation, then
         `act`."""
-        return Members([members(self.mean, self.denom, self.unflat(theta[chunk]))
-                        for chunk in np.array_split(np.arange(theta.shape[0]), min(threads, theta.shape[0]))])
+        return Members(
+            [
+                members(self.mean, self.denom, self.unflat(theta[chunk]))
+                for chunk in np.array_split(np.arange(theta.shape[0]), min(threads, theta.shape[0]))
+            ]
+        )
 
     @staticmethod
     def act(net: Members, obs: np.ndarray) -> np.ndarray:
@@ -165,8 +172,9 @@ class Members:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if self.pool is None:
             return self.nets[0].forward(obs)
-        parts = self.pool.map(lambda i: self.nets[i].forward(obs[self.bounds[i]:self.bounds[i + 1]]),
-                              range(len(self.nets)))
+        parts = self.pool.map(
+            lambda i: self.nets[i].forward(obs[self.bounds[i] : self.bounds[i + 1]]), range(len(self.nets))
+        )
         return np.concatenate(list(parts))
 
     def close(self) -> None:
@@ -247,14 +255,22 @@ def export(pop: Population, init: str, theta: np.ndarray, out: Path, command: st
     infos = ckpt["infos"][INFOS_KEY]
     actor = build_actor(infos["obs_dim"], infos["act_dim"], infos["train_cfg"]["actor"])
     sd = ckpt["actor_state_dict"]
-    keys = sorted({k.rsplit(".", 1)[0] for k in sd if k.startswith("mlp.") and k.endswith(".weight")},
-                  key=lambda k: int(k.split(".")[1]))
+    keys = sorted(
+        {k.rsplit(".", 1)[0] for k in sd if k.startswith("mlp.") and k.endswith(".weight")},
+        key=lambda k: int(k.split(".")[1]),
+    )
     for key, (w, b) in zip(keys, pop.unflat(theta[None])):
         sd[f"{key}.weight"] = torch.from_numpy(np.ascontiguousarray(w[0]))
         sd[f"{key}.bias"] = torch.from_numpy(np.ascontiguousarray(b[0]))
     actor.load_state_dict(sd)
-    export_onnx(actor, out, task_spec=infos["task_spec"], task_name=infos["task_name"],
-                iterations=int(infos.get("onnx_iterations", 0)) + generation, train_command=command)
+    export_onnx(
+        actor,
+        out,
+        task_spec=infos["task_spec"],
+        task_name=infos["task_name"],
+        iterations=int(infos.get("onnx_iterations", 0)) + generation,
+        train_command=command,
+    )
 
 
 def _power(base: float, n: int) -> float:
@@ -277,14 +293,24 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("init", help="exported ONNX policy to start from (its task is flown unless --task)")
     ap.add_argument("--out", required=True, help="run directory (state.npz, log.jsonl, es_G.onnx)")
     ap.add_argument("--task", help="task file or built-in name to fly (default: the policy's own)")
-    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a field of the flown task, e.g. --set task.race.train_gate_margin_m=0.05 "
-                         "(TOML value; repeatable; the exports keep the init's task)")
+    ap.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a field of the flown task, e.g. --set task.race.train_gate_margin_m=0.05 "
+        "(TOML value; repeatable; the exports keep the init's task)",
+    )
     ap.add_argument("--generations", type=int, required=True, help="run until this many generations in all")
     ap.add_argument("--seed", type=int, default=0, help="seed of the perturbations")
     ap.add_argument("--export-every", type=int, default=10, help="write OUT/es_G.onnx every this many generations")
-    ap.add_argument("--threads", type=int, default=1,
-                    help="threads for the flights and the population's actions (the result is the same for any)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="threads for the flights and the population's actions (the result is the same for any)",
+    )
     for f in EsConfig.__dataclass_fields__.values():
         ap.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
     args = ap.parse_args(argv)
@@ -297,7 +323,9 @@ def main(argv: list[str] | None = None) -> dict:
         ap.error("--generations, --export-every and --threads must be >= 1")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    command = "python -m slung_train.es " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    command = "python -m slung_train.es " + " ".join(
+        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
+    )
     pop = Population(args.init)
     mask = pop.mask(cfg.layers)
     n = pop.theta0.size
@@ -309,9 +337,11 @@ def main(argv: list[str] | None = None) -> dict:
         if st["z"].shape != (n,):
             raise SystemExit(f"{state_path}: {st['z'].shape[0]} weights, {args.init} has {n}")
         if "init_sha256" in st.files and str(st["init_sha256"]) != init_digest:
-            raise SystemExit(f"{state_path}: written from another starting policy than {args.init} (its weights' "
-                             f"sha256 {str(st['init_sha256'])[:12]}…, this one's {init_digest[:12]}…): "
-                             f"remove {out} to start over")
+            raise SystemExit(
+                f"{state_path}: written from another starting policy than {args.init} (its weights' "
+                f"sha256 {str(st['init_sha256'])[:12]}…, this one's {init_digest[:12]}…): "
+                f"remove {out} to start over"
+            )
         z, m1, m2, gen = st["z"], st["m1"], st["m2"], int(st["generation"])
         print(f"resuming {out} at generation {gen}", flush=True)
     with open(out / "config.json", "w") as fh:
@@ -331,19 +361,35 @@ def main(argv: list[str] | None = None) -> dict:
     export_due()
     with spec as task, open(out / "log.jsonl", "a") as log:
         try:
-            env = slung.VecEnv(task, num_envs=members * cfg.starts, seed=0, threads=args.threads, mode="eval",
-                               auto_reset=False, overrides=args.overrides)
+            env = slung.VecEnv(
+                task,
+                num_envs=members * cfg.starts,
+                seed=0,
+                threads=args.threads,
+                mode="eval",
+                auto_reset=False,
+                overrides=args.overrides,
+            )
         except ValueError as e:
             raise SystemExit(f"es: the task to fly: {e}") from None
         if (env.num_obs, env.num_actions) != (pop.obs_dim, pop.act_dim):
-            raise SystemExit(f"{args.init} takes (obs {pop.obs_dim}, actions {pop.act_dim}), the task gives "
-                             f"({env.num_obs}, {env.num_actions})")
+            raise SystemExit(
+                f"{args.init} takes (obs {pop.obs_dim}, actions {pop.act_dim}), the task gives "
+                f"({env.num_obs}, {env.num_actions})"
+            )
         while gen < args.generations:
             t0 = time.time()
             rng = np.random.default_rng([args.seed, gen])
             eps = rng.standard_normal((pairs, n)).astype(np.float32) * mask
-            starts_env = slung.VecEnv(task, num_envs=cfg.starts, seed=cfg.start_seed + gen, threads=1, mode="eval",
-                                      auto_reset=False, overrides=args.overrides)
+            starts_env = slung.VecEnv(
+                task,
+                num_envs=cfg.starts,
+                seed=cfg.start_seed + gen,
+                threads=1,
+                mode="eval",
+                auto_reset=False,
+                overrides=args.overrides,
+            )
             starts = [starts_env.snapshot(j).with_training(cfg.openings == "train") for j in range(cfg.starts)]
             centre = pop.theta0 + pop.scale * z.astype(np.float32)
             step = cfg.sigma * pop.scale * eps

@@ -37,7 +37,7 @@ INFOS_KEY = "slung"
 class DeterministicPolicy(nn.Module):
     """obs -> normalizer -> MLP -> distribution mean, as one plain module."""
 
-    def __init__(self, actor: nn.Module) -> None:
+    def __init__(self, actor: Any) -> None:  # rsl-rl's MLPModel (obs_normalizer, mlp, distribution)
         super().__init__()
         self.obs_normalizer = copy.deepcopy(actor.obs_normalizer).cpu().eval()
         self.mlp = copy.deepcopy(actor.mlp).cpu().eval()
@@ -88,7 +88,7 @@ def _atomic_path(path: Path) -> Path:
 
 
 def export_onnx(
-    actor: nn.Module,
+    actor: Any,
     path: str | os.PathLike,
     *,
     task_spec: str,
@@ -194,7 +194,8 @@ def verify_onnx(policy: nn.Module, path: str | os.PathLike, tol: float = 1e-5) -
     obs = rng.normal(0.0, 2.0, size=(7, obs_dim)).astype(np.float32)
     with torch.no_grad():
         want = policy(torch.from_numpy(obs)).numpy()
-    got = ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0]
+    outputs: Any = ReferenceEvaluator(str(path)).run(None, {"obs": obs})
+    got = outputs[0]
     err = float(np.max(np.abs(got - want)))
     scale = max(1.0, float(np.max(np.abs(want))))
     if not err <= tol * scale:

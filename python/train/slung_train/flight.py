@@ -26,9 +26,9 @@ import argparse
 import json
 import os
 import sys
-import tomllib
 
 import numpy as np
+import tomllib
 
 import slung
 from slung_train.policy import OnnxPolicy, task_file

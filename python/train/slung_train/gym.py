@@ -149,11 +149,14 @@ class SlungVectorEnv(VectorEnv):
         _check_render_mode(render_mode)
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
-        self._make_args = dict(task=task, num_envs=int(num_envs), threads=threads, mode=mode, overrides=list(overrides))
+        self._make_args: dict[str, Any] = dict(
+            task=task, num_envs=int(num_envs), threads=threads, mode=mode, overrides=list(overrides)
+        )
         self.raw = slung.VecEnv(seed=0, **self._make_args)
         # One env without auto-reset that re-runs a finished env's last step (final observations).
-        self._shadow = slung.VecEnv(task, num_envs=1, seed=0, threads=1, mode=mode, auto_reset=False,
-                                    overrides=list(overrides))
+        self._shadow = slung.VecEnv(
+            task, num_envs=1, seed=0, threads=1, mode=mode, auto_reset=False, overrides=list(overrides)
+        )
         self.num_envs = self.raw.num_envs
         self.single_observation_space, self.single_action_space = _spaces(self.raw)
         self.observation_space = gymnasium.vector.utils.batch_space(self.single_observation_space, self.num_envs)
@@ -176,15 +179,15 @@ class SlungVectorEnv(VectorEnv):
         _check_options(options)
         if seed is not None:
             if isinstance(seed, list | tuple | np.ndarray):
-                raise TypeError("seed must be one int for all sub-environments (env i uses the stream (seed, i)), got a sequence")
+                raise TypeError(
+                    "seed must be one int for all sub-environments (env i uses the stream (seed, i)), got a sequence"
+                )
             seed = _rust_seed(seed)
             self._np_random, self._np_random_seed = seeding.np_random(seed)
         _restart(self, seed)
         return _checked_obs(self.raw.observations().copy()), {}
 
-    def step(
-        self, actions: Any
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every sub-environment by one control step with `actions` (num_envs, num_actions).
 
         Returns `(obs, rewards float64, terminations bool, truncations bool, infos)`, every array
@@ -192,7 +195,9 @@ class SlungVectorEnv(VectorEnv):
         """
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
-        acts = _actions(actions, (self.num_envs, self.single_action_space.shape[0]))
+        shape = self.single_action_space.shape
+        assert shape is not None  # a Box space
+        acts = _actions(actions, (self.num_envs, shape[0]))
         before = [self.raw.snapshot(i) for i in range(self.num_envs)]
         self.raw.step(acts)
         obs = _checked_obs(self.raw.observations().copy())
@@ -278,7 +283,9 @@ class SlungEnv(gymnasium.Env):
         render_mode: str | None = None,
     ) -> None:
         _check_render_mode(render_mode)
-        self._make_args = dict(task=task, num_envs=1, threads=threads, mode=mode, auto_reset=False, overrides=list(overrides))
+        self._make_args: dict[str, Any] = dict(
+            task=task, num_envs=1, threads=threads, mode=mode, auto_reset=False, overrides=list(overrides)
+        )
         self.raw = slung.VecEnv(seed=0, **self._make_args)
         self.observation_space, self.action_space = _spaces(self.raw)
         self.render_mode = None
@@ -307,7 +314,9 @@ class SlungEnv(gymnasium.Env):
             raise RuntimeError("call reset() before step()")
         if self._ended:
             raise RuntimeError("the episode has ended (terminated or truncated): call reset() before step()")
-        act = _actions(action, self.action_space.shape)
+        shape = self.action_space.shape
+        assert shape is not None  # a Box space
+        act = _actions(action, shape)
         self.raw.step(act[None, :])
         obs = _checked_obs(self.raw.observations()[0].copy())
         terminated = bool(self.raw.terminated()[0])

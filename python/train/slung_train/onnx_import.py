@@ -52,7 +52,12 @@ def model_cfgs(hidden: list[int], activation: str, std: float) -> dict[str, dict
         "obs_normalization": True,
         "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": float(std), "std_type": "scalar"},
     }
-    critic = {"class_name": "MLPModel", "hidden_dims": list(hidden), "activation": activation, "obs_normalization": True}
+    critic = {
+        "class_name": "MLPModel",
+        "hidden_dims": list(hidden),
+        "activation": activation,
+        "obs_normalization": True,
+    }
     return {"actor": actor, "critic": critic}
 
 
@@ -61,7 +66,8 @@ def checkpoint_from_onnx(path: str | os.PathLike, std: float | Sequence[float], 
     0) whose actor computes exactly what the ONNX policy does, with action std `std` (one value for
     every action dimension, or one per dimension: an exported file does not store the std), and
     whose critic is freshly initialized (seeded with `seed`) with the actor's normalizer statistics."""
-    stds = [float(std)] if np.isscalar(std) else [float(v) for v in std]
+    values = np.asarray(std, dtype=np.float64)
+    stds = [float(values)] if values.ndim == 0 else [float(v) for v in values.ravel()]
     if not stds or not all(math.isfinite(v) and v > 0 for v in stds):
         raise ValueError(f"action std must be finite and positive, got {std}")
     pol = read_policy(path)
@@ -91,8 +97,8 @@ def checkpoint_from_onnx(path: str | os.PathLike, std: float | Sequence[float], 
     for k in sd:
         if k.startswith("distribution."):
             name = k.rsplit(".", 1)[1]
-            values = torch.tensor(stds, dtype=sd[k].dtype).expand(sd[k].shape)
-            sd[k] = torch.log(values).clone() if "log" in name else values.clone()
+            std_t = torch.tensor(stds, dtype=sd[k].dtype).expand(sd[k].shape)
+            sd[k] = torch.log(std_t).clone() if "log" in name else std_t.clone()
     actor.load_state_dict(sd)
     critic.load_state_dict(csd)
     infos = {

@@ -160,7 +160,12 @@ def read_policy(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"{path}: expected the exported form Sub, Div, Gemm…; the graph has {ops}")
     obs_name = model.graph.input[0].name
     sub, div = nodes[0], nodes[1]
-    if sub.input[0] != obs_name or sub.input[1] not in inits or div.input[0] != sub.output[0] or div.input[1] not in inits:
+    if (
+        sub.input[0] != obs_name
+        or sub.input[1] not in inits
+        or div.input[0] != sub.output[0]
+        or div.input[1] not in inits
+    ):
         raise ValueError(f"{path}: the normalizer nodes do not read the observation and two constants")
     mean = np.asarray(inits[sub.input[1]], dtype=np.float32).reshape(-1)
     std = np.asarray(inits[div.input[1]], dtype=np.float32).reshape(-1) - NORMALIZER_EPS
@@ -173,14 +178,20 @@ def read_policy(path: str | os.PathLike) -> dict[str, Any]:
     for i, node in enumerate(rest):
         if i % 2 == 0:
             if node.op_type != "Gemm" or node.input[0] != prev or node.input[1] not in inits:
-                raise ValueError(f"{path}: node {i + 2} is {node.op_type} on {list(node.input)}, expected a Gemm on {prev}")
+                raise ValueError(
+                    f"{path}: node {i + 2} is {node.op_type} on {list(node.input)}, expected a Gemm on {prev}"
+                )
             attrs = {a.name: onnx.helper.get_attribute_value(a) for a in node.attribute}
             w = np.asarray(inits[node.input[1]], dtype=np.float32)
             if attrs.get("transA", 0) != 0 or attrs.get("alpha", 1.0) != 1.0 or attrs.get("beta", 1.0) != 1.0:
                 raise ValueError(f"{path}: Gemm node {i + 2} has attributes {attrs} that the export does not write")
             if attrs.get("transB", 0) == 0:
                 w = w.T  # Gemm computes x @ B; torch's Linear keeps [out, in]
-            b = np.asarray(inits[node.input[2]], dtype=np.float32) if len(node.input) > 2 else np.zeros(w.shape[0], np.float32)
+            b = (
+                np.asarray(inits[node.input[2]], dtype=np.float32)
+                if len(node.input) > 2
+                else np.zeros(w.shape[0], np.float32)
+            )
             layers.append((np.ascontiguousarray(w), b.reshape(-1)))
         else:
             if node.op_type not in ("Elu",) or node.input[0] != prev:

@@ -47,8 +47,6 @@ from typing import Any
 
 from slung_train import binary
 from slung_train.checkpoint import atomic_write_text
-from slung_train.train import cli as train_cli
-
 from slung_train.recipe_file import (  # noqa: F401 - re-exported: the recipe API in one module
     RACE_TARGET_CLEAN,
     ROOT,
@@ -69,6 +67,7 @@ from slung_train.recipe_file import (  # noqa: F401 - re-exported: the recipe AP
     plan,
     segment_count,
 )
+from slung_train.train import cli as train_cli
 
 
 def checkpoint(out: Path, stage: str, it: int) -> Path:
@@ -111,8 +110,13 @@ class Runner:
         self._slung = slung
         self.plan = plan(recipe)
         self.log_path = out / "recipe_log.json"
-        self.log: dict[str, Any] = {"recipe": str(recipe.path), "budget_s": recipe.budget_s, "segment": recipe.segment,
-                                    "stages": {}, "select": None}
+        self.log: dict[str, Any] = {
+            "recipe": str(recipe.path),
+            "budget_s": recipe.budget_s,
+            "segment": recipe.segment,
+            "stages": {},
+            "select": None,
+        }
         if self.log_path.exists():
             old = json.loads(self.log_path.read_text())
             if old.get("recipe") == self.log["recipe"]:
@@ -143,8 +147,11 @@ class Runner:
         argv = _train_argv(st, k, self.recipe.segment, self.out / st.name, self.start_checkpoint(st, k))
         log_file = self.out / st.name / f"segment_{k:03d}.log"
         log_file.parent.mkdir(parents=True, exist_ok=True)
-        print(f"[{st.name} {k + 1}/{segment_count(st, self.recipe.segment)}] python -m slung_train.train {shlex.join(argv)}",
-              flush=True)
+        print(
+            f"[{st.name} {k + 1}/{segment_count(st, self.recipe.segment)}] "
+            f"python -m slung_train.train {shlex.join(argv)}",
+            flush=True,
+        )
         t0 = time.perf_counter()
         failure = None
         with open(log_file, "w") as f, contextlib.redirect_stdout(f), contextlib.redirect_stderr(f):
@@ -158,7 +165,9 @@ class Runner:
         wall = time.perf_counter() - t0
         if failure is not None:
             tail = log_file.read_text().strip().splitlines()[-15:]
-            raise SystemExit(f"stage {st.name}, segment {k + 1}: training failed ({failure}); log {log_file}:\n" + "\n".join(tail))
+            raise SystemExit(
+                f"stage {st.name}, segment {k + 1}: training failed ({failure}); log {log_file}:\n" + "\n".join(tail)
+            )
         summary = json.loads((self.out / st.name / "train_summary.json").read_text())
         rec = self.log["stages"].setdefault(st.name, {"segments": {}})
         rec["segments"][str(k)] = {
@@ -180,7 +189,9 @@ class Runner:
                     continue
                 self.run_segment(st, k)
                 if not checkpoint(self.out, st.name, end).exists():
-                    raise SystemExit(f"stage {st.name}, segment {k + 1}: no {checkpoint(self.out, st.name, end)} after training")
+                    raise SystemExit(
+                        f"stage {st.name}, segment {k + 1}: no {checkpoint(self.out, st.name, end)} after training"
+                    )
 
     def evaluate(self, stage: str, it: int) -> dict[str, Any]:
         """The selection's eval of checkpoint `it` of `stage` (exported to OUT/select first)."""
@@ -204,8 +215,20 @@ class Runner:
         if report.exists():
             return json.loads(report.read_text())
         n = episodes or sel.episodes
-        cmd = [self.slung(), "eval", "--policy", str(onnx), "--episodes", str(n), "--seed", str(sel.seed),
-               "--threads", "1", "--json", str(report) + ".part"]
+        cmd = [
+            self.slung(),
+            "eval",
+            "--policy",
+            str(onnx),
+            "--episodes",
+            str(n),
+            "--seed",
+            str(sel.seed),
+            "--threads",
+            "1",
+            "--json",
+            str(report) + ".part",
+        ]
         for o in sel.overrides:
             cmd += ["--set", o]
         done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -226,8 +249,12 @@ class Runner:
             r.pop("_key")
         prev = self.log.get("select") or {}
         self.log["select"] = {
-            "rule": sel.rule, "seed": sel.seed, "episodes": sel.episodes, "overrides": sel.overrides,
-            "candidates": rows, "chosen": {"stage": rows[best]["stage"], "iteration": rows[best]["iteration"]},
+            "rule": sel.rule,
+            "seed": sel.seed,
+            "episodes": sel.episodes,
+            "overrides": sel.overrides,
+            "candidates": rows,
+            "chosen": {"stage": rows[best]["stage"], "iteration": rows[best]["iteration"]},
             "wall_s": prev.get("wall_s", 0.0) + time.perf_counter() - t0,
         }
         self.write_log()
@@ -235,7 +262,7 @@ class Runner:
 
     def write_log(self) -> None:
         total = 0.0
-        for name, rec in self.log["stages"].items():
+        for _name, rec in self.log["stages"].items():
             segs = rec["segments"].values()
             its = sum(s["iterations"] for s in segs)
             rec["wall_s"] = sum(s["wall_s"] for s in segs)
@@ -274,8 +301,18 @@ class Runner:
             self._log_es(d, 0.0)
             return
         d.mkdir(parents=True, exist_ok=True)
-        argv = [str(init), "--out", str(d), "--generations", str(es.generations), "--seed", str(es.seed),
-                "--export-every", str(es.every), *es.argv()]
+        argv = [
+            str(init),
+            "--out",
+            str(d),
+            "--generations",
+            str(es.generations),
+            "--seed",
+            str(es.seed),
+            "--export-every",
+            str(es.every),
+            *es.argv(),
+        ]
         if es.threads > 1:
             argv += ["--threads", str(es.threads)]
         print(f"[es] python -m slung_train.es {shlex.join(argv)}", flush=True)
@@ -322,9 +359,15 @@ class Runner:
         t0 = time.perf_counter()
         d = self.out / "es"
         episodes = es.episodes or sel.episodes
-        pool = [(stage, it, self.out / "select" / f"{stage}_{it}.onnx",
-                 self.out / "select" / f"{stage}_{it}.e{episodes}.s{sel.seed}.json")
-                for stage, it in dict.fromkeys([pick, start])]
+        pool = [
+            (
+                stage,
+                it,
+                self.out / "select" / f"{stage}_{it}.onnx",
+                self.out / "select" / f"{stage}_{it}.e{episodes}.s{sel.seed}.json",
+            )
+            for stage, it in dict.fromkeys([pick, start])
+        ]
         for g in es_candidates(es):
             pool.append(("es", g, d / f"es_{g}.onnx", d / f"es_{g}.e{episodes}.s{sel.seed}.json"))
         rows = []
@@ -337,9 +380,12 @@ class Runner:
         rec = self.log.setdefault("es", {})
         prev = rec.get("select") or {}
         rec["init"] = {"stage": start[0], "iteration": start[1]}
-        rec["select"] = {"episodes": episodes, "candidates": rows,
-                         "chosen": {"stage": rows[best]["stage"], "iteration": rows[best]["iteration"]},
-                         "wall_s": prev.get("wall_s", 0.0) + time.perf_counter() - t0}
+        rec["select"] = {
+            "episodes": episodes,
+            "candidates": rows,
+            "chosen": {"stage": rows[best]["stage"], "iteration": rows[best]["iteration"]},
+            "wall_s": prev.get("wall_s", 0.0) + time.perf_counter() - t0,
+        }
         self.write_log()
         return pool[best][2]
 
@@ -371,8 +417,9 @@ def _candidate_lines(rows: list[dict[str, Any]], chosen: dict[str, Any]) -> list
             desc = f"crashes {r['crashes']}, median error " + ("-" if med is None else f"{med:.4f} m")
         else:
             first = (r.get("first_lap_s") or {}).get("median")
-            desc = f"clean {r.get('clean_fraction', 0):.3f}, crashes {r['crashes']}, first lap median " + \
-                   ("-" if first is None else f"{first:.3f} s")
+            desc = f"clean {r.get('clean_fraction', 0):.3f}, crashes {r['crashes']}, first lap median " + (
+                "-" if first is None else f"{first:.3f} s"
+            )
         mark = " <- chosen" if (r["stage"], r["iteration"]) == (chosen["stage"], chosen["iteration"]) else ""
         lines.append(f"  {r['stage']} {r['iteration']}: {desc}{mark}")
     return lines
@@ -381,25 +428,33 @@ def _candidate_lines(rows: list[dict[str, Any]], chosen: dict[str, Any]) -> list
 def format_log(log: dict[str, Any]) -> str:
     """The recipe log as text: per stage wall time and per-iteration split, the selection."""
     lines = [f"recipe {log['recipe']}: {log.get('wall_s', 0.0):.0f} s of {log['budget_s']:.0f} s budget"]
-    lines.append(f"{'stage':<14} {'iters':>6} {'wall s':>8} {'s/iter':>7} {'env':>7} {'infer':>7} {'update':>7} {'start':>7}")
+    lines.append(
+        f"{'stage':<14} {'iters':>6} {'wall s':>8} {'s/iter':>7} {'env':>7} {'infer':>7} {'update':>7} {'start':>7}"
+    )
     for name, rec in log["stages"].items():
         pi = rec.get("per_iteration_s")
         if not pi:
             continue
-        lines.append(f"{name:<14} {rec['iterations']:>6} {rec['wall_s']:>8.1f} {pi['total']:>7.3f} {pi['env_step']:>7.3f} "
-                     f"{pi['inference_and_rollout']:>7.3f} {pi['update']:>7.3f} {pi['process_start_and_io']:>7.3f}")
+        lines.append(
+            f"{name:<14} {rec['iterations']:>6} {rec['wall_s']:>8.1f} {pi['total']:>7.3f} {pi['env_step']:>7.3f} "
+            f"{pi['inference_and_rollout']:>7.3f} {pi['update']:>7.3f} {pi['process_start_and_io']:>7.3f}"
+        )
     sel = log.get("select")
     if sel:
-        lines.append(f"select ({sel['rule']}, {sel['episodes']} episodes, seed {sel['seed']}"
-                     f"{', ' + ' '.join(sel['overrides']) if sel['overrides'] else ''}): {sel['wall_s']:.1f} s")
+        lines.append(
+            f"select ({sel['rule']}, {sel['episodes']} episodes, seed {sel['seed']}"
+            f"{', ' + ' '.join(sel['overrides']) if sel['overrides'] else ''}): {sel['wall_s']:.1f} s"
+        )
         lines += _candidate_lines(sel["candidates"], sel["chosen"])
     es = log.get("es")
     if es:
         per = es.get("per_generation_s")
         init = es.get("init")
-        lines.append(f"es{' from ' + init['stage'] + ' ' + str(init['iteration']) if init else ''}: "
-                     f"{es.get('generations', 0)} generations, {es.get('wall_s', 0.0):.1f} s"
-                     f"{f', {per:.2f} s per generation' if per else ''}")
+        lines.append(
+            f"es{' from ' + init['stage'] + ' ' + str(init['iteration']) if init else ''}: "
+            f"{es.get('generations', 0)} generations, {es.get('wall_s', 0.0):.1f} s"
+            f"{f', {per:.2f} s per generation' if per else ''}"
+        )
         if es.get("select"):
             n = es["select"].get("episodes")
             lines.append(f"select after es{f' ({n} episodes)' if n else ''}: {es['select']['wall_s']:.1f} s")
@@ -428,13 +483,18 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{st.name}: {st.iterations} iterations from {st.start}, checkpoints {pl.ends[st.name]}")
         print("candidates:", ", ".join(f"{s} {i}" for s, i in candidates(recipe, pl)))
         if recipe.es is not None:
-            st = recipe.es.start
-            frm = "the pick" if st is None or st.rule == "pick" else \
-                f"the fastest candidate >= {st.min_clean:g} clean on validation (else the pick)"
-            print(f"es: {recipe.es.generations} generations from {frm}, python -m slung_train.es "
-                  f"{shlex.join(recipe.es.argv())}; candidates: the pick, the start and generations "
-                  f"{', '.join(map(str, es_candidates(recipe.es)))}, "
-                  f"{recipe.es.episodes or recipe.select.episodes} episodes each")
+            es_start = recipe.es.start
+            frm = (
+                "the pick"
+                if es_start is None or es_start.rule == "pick"
+                else f"the fastest candidate >= {es_start.min_clean:g} clean on validation (else the pick)"
+            )
+            print(
+                f"es: {recipe.es.generations} generations from {frm}, python -m slung_train.es "
+                f"{shlex.join(recipe.es.argv())}; candidates: the pick, the start and generations "
+                f"{', '.join(map(str, es_candidates(recipe.es)))}, "
+                f"{recipe.es.episodes or recipe.select.episodes} episodes each"
+            )
         return 0
     export = Path(args.export) if args.export else out / "policy.onnx"
     Runner(recipe, out).run(export)

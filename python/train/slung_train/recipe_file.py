@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from slung_train.train import cli as train_cli
 
@@ -22,7 +23,18 @@ ROOT = Path(os.environ.get("SLUNG_ROOT") or Path(__file__).resolve().parents[3])
 #: Eval start seeds that selection may fly (`slung eval --seed`): the validation seeds.
 VALIDATION_SEEDS = range(1000, 2000)
 #: Train options the runner sets itself: a recipe that names one is refused.
-RUNNER_OPTIONS = {"recipe", "task", "iterations", "out", "resume", "init-from", "seed", "save-interval", "export", "no-export"}
+RUNNER_OPTIONS = {
+    "recipe",
+    "task",
+    "iterations",
+    "out",
+    "resume",
+    "init-from",
+    "seed",
+    "save-interval",
+    "export",
+    "no-export",
+}
 #: Options that belong to a stage's first segment only (its start), dropped when a segment
 #: resumes the stage's own previous one.
 FIRST_SEGMENT_OPTIONS = {"reset-std", "grow-obs", "critic-warmup", "critic-warmup-lr"}
@@ -148,14 +160,17 @@ ES_FIELDS = {"generations", "every", "seed", "options", "episodes", "threads", "
 def _load_es_start(raw: Any, where: str) -> EsStart | None:
     if raw is None:
         return None
-    _expect(isinstance(raw, dict), where, "`start` must be a table, e.g. { rule = \"fastest\", min-clean = 0.85 }")
+    _expect(isinstance(raw, dict), where, '`start` must be a table, e.g. { rule = "fastest", min-clean = 0.85 }')
     _table(raw, {"rule", "min-clean"}, f"{where}: start")
     rule = raw.get("rule")
     _expect(rule in ES_START_RULES, where, f"`start.rule` must be one of {', '.join(ES_START_RULES)}, got {rule!r}")
     min_clean = raw.get("min-clean", 0.0)
-    _expect(isinstance(min_clean, (int, float)) and not isinstance(min_clean, bool) and 0.0 <= min_clean <= 1.0,
-            where, f"`start.min-clean` must be a fraction in [0, 1], got {min_clean!r}")
-    _expect(rule == "fastest" or "min-clean" not in raw, where, "`start.min-clean` goes with rule \"fastest\"")
+    _expect(
+        isinstance(min_clean, (int, float)) and not isinstance(min_clean, bool) and 0.0 <= min_clean <= 1.0,
+        where,
+        f"`start.min-clean` must be a fraction in [0, 1], got {min_clean!r}",
+    )
+    _expect(rule == "fastest" or "min-clean" not in raw, where, '`start.min-clean` goes with rule "fastest"')
     return EsStart(rule, float(min_clean))
 
 
@@ -167,15 +182,23 @@ def _load_es(raw: Any, where: str) -> Es:
     generations = raw.get("generations")
     _expect(isinstance(generations, int) and generations >= 1, where, "`generations` must be a whole number ≥ 1")
     every = raw.get("every", generations)
-    _expect(isinstance(every, int) and 1 <= every <= generations, where, "`every` must be a whole number in 1..generations")
+    _expect(
+        isinstance(every, int) and 1 <= every <= generations, where, "`every` must be a whole number in 1..generations"
+    )
     seed = raw.get("seed", 0)
     _expect(isinstance(seed, int) and seed >= 0, where, "`seed` must be a whole number ≥ 0")
     episodes = raw.get("episodes")
-    _expect(episodes is None or (isinstance(episodes, int) and not isinstance(episodes, bool) and episodes >= 1),
-            where, "`episodes` must be a whole number ≥ 1")
+    _expect(
+        episodes is None or (isinstance(episodes, int) and not isinstance(episodes, bool) and episodes >= 1),
+        where,
+        "`episodes` must be a whole number ≥ 1",
+    )
     threads = raw.get("threads", 1)
-    _expect(isinstance(threads, int) and not isinstance(threads, bool) and threads >= 1, where,
-            "`threads` must be a whole number ≥ 1")
+    _expect(
+        isinstance(threads, int) and not isinstance(threads, bool) and threads >= 1,
+        where,
+        "`threads` must be a whole number ≥ 1",
+    )
     options = dict(raw.get("options", {}))
     _expect(isinstance(raw.get("options", {}), dict), where, "`options` must be a table of ES settings")
     fields = EsConfig.__dataclass_fields__
@@ -193,12 +216,18 @@ def _load_es(raw: Any, where: str) -> Es:
     except ValueError as e:
         raise RecipeError(f"{where}: {e}") from None
     last = cfg.start_seed + generations - 1
-    _expect(cfg.start_seed in VALIDATION_SEEDS and last in VALIDATION_SEEDS, where,
-            f"the flights' starts (eval seeds start-seed .. start-seed + generations - 1 = {cfg.start_seed}..{last}) "
-            f"must be validation seeds ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1})")
+    _expect(
+        cfg.start_seed in VALIDATION_SEEDS and last in VALIDATION_SEEDS,
+        where,
+        f"the flights' starts (eval seeds start-seed .. start-seed + generations - 1 = {cfg.start_seed}..{last}) "
+        f"must be validation seeds ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1})",
+    )
     overrides = raw.get("set", [])
-    _expect(isinstance(overrides, list) and all(isinstance(o, str) and "=" in o for o in overrides), where,
-            "`set` must be a list of \"key.path=value\" strings")
+    _expect(
+        isinstance(overrides, list) and all(isinstance(o, str) and "=" in o for o in overrides),
+        where,
+        '`set` must be a list of "key.path=value" strings',
+    )
     start = _load_es_start(raw.get("start"), where)
     return Es(generations, every, seed, options, episodes, threads, list(overrides), start)
 
@@ -219,7 +248,8 @@ class Recipe:
     es: Es | None = None
 
 
-def _expect(cond: bool, where: str, msg: str) -> None:
+def _expect(cond: object, where: str, msg: str) -> None:
+    """Raises `RecipeError` "`where`: `msg`" unless `cond` is truthy."""
     if not cond:
         raise RecipeError(f"{where}: {msg}")
 
@@ -231,7 +261,9 @@ def _table(raw: dict[str, Any], allowed: set[str], where: str) -> None:
 
 def _train_actions() -> dict[str, argparse.Action]:
     parser = train_cli.build_parser()
-    return {a.option_strings[0][2:]: a for a in parser._actions if a.option_strings and a.option_strings[0].startswith("--")}
+    return {
+        a.option_strings[0][2:]: a for a in parser._actions if a.option_strings and a.option_strings[0].startswith("--")
+    }
 
 
 def option_args(options: dict[str, Any], where: str) -> list[str]:
@@ -304,7 +336,8 @@ def load(path_or_name: str) -> Recipe:
     segment = raw.get("segment", 50)
     _expect(isinstance(segment, int) and segment >= 1, f"{where}: segment", "must be a whole number ≥ 1")
     budget = raw.get("budget_s")
-    _expect(isinstance(budget, (int, float)) and budget > 0, f"{where}: budget_s", "must be a positive number of seconds")
+    if not (isinstance(budget, (int, float)) and budget > 0):
+        raise RecipeError(f"{where}: budget_s: must be a positive number of seconds")
     defaults = raw.get("defaults", {})
     _expect(isinstance(defaults, dict), f"{where}: defaults", "must be a table of train options")
     option_args(defaults, f"{where}: [defaults]")
@@ -315,14 +348,23 @@ def load(path_or_name: str) -> Recipe:
         sw = f"{where}: stage {i + 1}"
         _table(st, {"name", "task", "from", "iterations", "seed", "options"}, sw)
         name = st.get("name")
-        _expect(isinstance(name, str) and name.replace("-", "").replace("_", "").isalnum(), sw, "needs a `name` (letters, digits, - and _)")
+        _expect(
+            isinstance(name, str) and name.replace("-", "").replace("_", "").isalnum(),
+            sw,
+            "needs a `name` (letters, digits, - and _)",
+        )
         sw = f"{where}: stage {name}"
         _expect(name not in {s.name for s in stages} and name != "select", sw, "name used twice (or reserved: select)")
-        _expect(isinstance(st.get("task"), str), sw, "needs a `task` (a built-in name or a .toml relative to the recipe)")
+        _expect(
+            isinstance(st.get("task"), str), sw, "needs a `task` (a built-in name or a .toml relative to the recipe)"
+        )
         start = st.get("from", "scratch")
         known = {s.name for s in stages}
-        _expect(start == "scratch" or start in known or (start.startswith("init:") and start[5:] in known),
-                sw, f"`from` must be scratch, an earlier stage ({', '.join(known) or 'none yet'}) or init:STAGE, got {start!r}")
+        _expect(
+            start == "scratch" or start in known or (start.startswith("init:") and start[5:] in known),
+            sw,
+            f"`from` must be scratch, an earlier stage ({', '.join(known) or 'none yet'}) or init:STAGE, got {start!r}",
+        )
         iterations = st.get("iterations")
         _expect(isinstance(iterations, int) and iterations >= 1, sw, "`iterations` must be a whole number ≥ 1")
         seed = st.get("seed", 0)
@@ -334,31 +376,52 @@ def load(path_or_name: str) -> Recipe:
             _check_train_argv(stage, k, segment, sw)
         stages.append(stage)
     sel = raw.get("select")
-    _expect(isinstance(sel, dict), where, "needs a [select] table")
+    if not isinstance(sel, dict):
+        raise RecipeError(f"{where}: needs a [select] table")
     sw = f"{where}: [select]"
     _table(sel, {"stages", "every", "episodes", "seed", "rule", "overrides"}, sw)
     names = {s.name for s in stages}
     sel_stages = sel.get("stages", [stages[-1].name])
-    _expect(isinstance(sel_stages, list) and sel_stages and all(s in names for s in sel_stages), sw,
-            f"`stages` must list stages of the recipe ({', '.join(names)})")
+    _expect(
+        isinstance(sel_stages, list) and sel_stages and all(s in names for s in sel_stages),
+        sw,
+        f"`stages` must list stages of the recipe ({', '.join(names)})",
+    )
     every = sel.get("every", segment)
-    _expect(isinstance(every, int) and every >= segment and every % segment == 0, sw,
-            f"`every` must be a multiple of segment ({segment})")
+    _expect(
+        isinstance(every, int) and every >= segment and every % segment == 0,
+        sw,
+        f"`every` must be a multiple of segment ({segment})",
+    )
     episodes = sel.get("episodes", 50)
     _expect(isinstance(episodes, int) and episodes >= 1, sw, "`episodes` must be a whole number ≥ 1")
     seed = sel.get("seed", 1000)
-    _expect(isinstance(seed, int) and seed in VALIDATION_SEEDS, sw,
-            f"`seed` must be a validation seed ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1}), got {seed!r}")
+    _expect(
+        isinstance(seed, int) and seed in VALIDATION_SEEDS,
+        sw,
+        f"`seed` must be a validation seed ({VALIDATION_SEEDS.start}-{VALIDATION_SEEDS.stop - 1}), got {seed!r}",
+    )
     rule = sel.get("rule")
-    _expect(rule in RULES, sw, f"`rule` must be one of {', '.join(RULES)}, got {rule!r}")
+    if not isinstance(rule, str) or rule not in RULES:
+        raise RecipeError(f"{sw}: `rule` must be one of {', '.join(RULES)}, got {rule!r}")
     overrides = sel.get("overrides", [])
-    _expect(isinstance(overrides, list) and all(isinstance(o, str) and "=" in o for o in overrides), sw,
-            "`overrides` must be a list of \"key.path=value\" strings")
+    _expect(
+        isinstance(overrides, list) and all(isinstance(o, str) and "=" in o for o in overrides),
+        sw,
+        '`overrides` must be a list of "key.path=value" strings',
+    )
     description = raw.get("description", "")
     _expect(isinstance(description, str), f"{where}: description", "must be a string")
     es = _load_es(raw["es"], f"{where}: [es]") if "es" in raw else None
-    return Recipe(path, description, float(budget), segment, stages, Select(sel_stages, every, episodes, seed, rule, overrides),
-                  es)
+    return Recipe(
+        path,
+        description,
+        float(budget),
+        segment,
+        stages,
+        Select(sel_stages, every, episodes, seed, rule, overrides),
+        es,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -380,8 +443,17 @@ def _train_argv(stage: Stage, k: int, segment: int, out: Path | None, start_ckpt
     if k > 0:
         for key in FIRST_SEGMENT_OPTIONS:
             options.pop(key, None)
-    argv = ["--task", stage.task, "--iterations", str(segment_iterations(stage, segment, k)),
-            "--seed", str(stage.seed + k), "--save-interval", str(NO_INTERMEDIATE_SAVES), "--no-export"]
+    argv = [
+        "--task",
+        stage.task,
+        "--iterations",
+        str(segment_iterations(stage, segment, k)),
+        "--seed",
+        str(stage.seed + k),
+        "--save-interval",
+        str(NO_INTERMEDIATE_SAVES),
+        "--no-export",
+    ]
     if out is not None:
         argv += ["--out", str(out)]
     if start_ckpt is not None:
@@ -466,8 +538,12 @@ def is_physical(rep: dict[str, Any]) -> bool:
     `PHYSICAL_TENSION_P99_N` (a report without those figures is not physical)."""
     compressed = rep.get("compressed_fraction")
     p99 = (rep.get("link_tension_n") or {}).get("p99")
-    return (compressed is not None and p99 is not None and compressed <= PHYSICAL_COMPRESSED_FRACTION
-            and p99 <= PHYSICAL_TENSION_P99_N)
+    return (
+        compressed is not None
+        and p99 is not None
+        and compressed <= PHYSICAL_COMPRESSED_FRACTION
+        and p99 <= PHYSICAL_TENSION_P99_N
+    )
 
 
 def _race_physical_key(rep: dict[str, Any]) -> tuple:
@@ -476,8 +552,7 @@ def _race_physical_key(rep: dict[str, Any]) -> tuple:
 
 #: Selection rules: a sort key of a `slung eval --json` report (smallest wins; ties go to the
 #: earlier candidate).
-RULES = {"hover": _hover_key, "race": _race_key, "race_target": _race_target_key,
-         "race_physical": _race_physical_key}
+RULES = {"hover": _hover_key, "race": _race_key, "race_target": _race_target_key, "race_physical": _race_physical_key}
 
 
 def es_candidates(es: Es) -> list[int]:

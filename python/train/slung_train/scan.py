@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import subprocess
 from pathlib import Path
@@ -57,7 +56,18 @@ def evaluate(ckpt: Path, out_dir: Path, slung: str, episodes: int, seed: int, ta
     onnx = ckpt if ckpt.suffix == ".onnx" else out_dir / f"{ckpt.stem}.onnx"
     if not onnx.exists():
         export_checkpoint(str(ckpt), str(onnx))
-    cmd = [slung, "eval", "--policy", str(onnx), "--episodes", str(episodes), "--seed", str(seed), "--json", str(report)]
+    cmd = [
+        slung,
+        "eval",
+        "--policy",
+        str(onnx),
+        "--episodes",
+        str(episodes),
+        "--seed",
+        str(seed),
+        "--json",
+        str(report),
+    ]
     if task is not None:
         cmd += ["--task", task]
     done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -83,7 +93,9 @@ def main(argv: list[str] | None = None) -> list[tuple[int, dict[str, Any]]]:
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--task", default=None, help="evaluate on this task instead of the one in the policy")
-    p.add_argument("--slung", default=None, help="path of the slung binary (default: $SLUNG_BIN, else the release build)")
+    p.add_argument(
+        "--slung", default=None, help="path of the slung binary (default: $SLUNG_BIN, else the release build)"
+    )
     p.add_argument("--best", action="store_true", help="end with the best checkpoint by the ranking above")
     args = p.parse_args(argv)
     if args.every <= 0:
@@ -93,7 +105,10 @@ def main(argv: list[str] | None = None) -> list[tuple[int, dict[str, Any]]]:
     if not ckpts:
         raise SystemExit(f"{run}: no model_N.pt or es_N.onnx with N ≥ {args.start} and N % {args.every} == 0")
     slung = _slung_binary(args.slung)
-    print(f"{'iteration':>9} {'crashes':>7} {'3 clean':>7} {'laps':>5} {'gates':>6} {'first best':>10} {'first mean':>10} {'lap best':>8} {'lap mean':>8}")
+    print(
+        f"{'iteration':>9} {'crashes':>7} {'3 clean':>7} {'laps':>5} {'gates':>6} "
+        f"{'first best':>10} {'first mean':>10} {'lap best':>8} {'lap mean':>8}"
+    )
     results = []
     for it, ckpt in ckpts:
         rep = evaluate(ckpt, run / "scan", slung, args.episodes, args.seed, args.task)
@@ -101,7 +116,8 @@ def main(argv: list[str] | None = None) -> list[tuple[int, dict[str, Any]]]:
         first = rep.get("first_lap_s") or {}
         lap = rep.get("lap_time_s") or {}
         print(
-            f"{it:>9} {rep.get('crashes', 0):>7} {rep.get('episodes_with_3_laps_no_crash', 0):>7} {rep.get('laps', 0):>5} "
+            f"{it:>9} {rep.get('crashes', 0):>7} {rep.get('episodes_with_3_laps_no_crash', 0):>7} "
+            f"{rep.get('laps', 0):>5} "
             f"{rep.get('gates_passed', 0):>6} {_fmt(first.get('best')):>10} {_fmt(first.get('mean')):>10} "
             f"{_fmt(lap.get('best')):>8} {_fmt(lap.get('mean')):>8}",
             flush=True,

@@ -42,17 +42,50 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m slung_train.train",
         description="Train a slung task with rsl-rl PPO on the Rust vectorized env.",
     )
-    p.add_argument("--recipe", default=None, metavar="NAME|TOML",
-                   help="run a whole training recipe instead (first argument only: `--recipe NAME [--out DIR] [--export FILE]`; "
-                   "see python -m slung_train.recipe --help)")
-    p.add_argument("--task", default=None, help="builtin task name or task .toml (default hover1, or the checkpoint's task on --resume/--init-from)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field of the task, e.g. --set sim.substeps=4 (TOML value; repeatable; the resolved task is what the checkpoints and the export carry)")
+    p.add_argument(
+        "--recipe",
+        default=None,
+        metavar="NAME|TOML",
+        help="run a whole training recipe instead (first argument only: `--recipe NAME [--out DIR] [--export FILE]`; "
+        "see python -m slung_train.recipe --help)",
+    )
+    p.add_argument(
+        "--task",
+        default=None,
+        help="builtin task name or task .toml (default hover1, or the checkpoint's task on --resume/--init-from)",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a field of the task, e.g. --set sim.substeps=4 (TOML value; repeatable; "
+        "the resolved task is what the checkpoints and the export carry)",
+    )
     p.add_argument("--iterations", type=int, default=300, help="PPO iterations to run (more, on --resume)")
     p.add_argument("--envs", type=int, default=100, help="parallel envs")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="run directory (default runs/<task>-<time>, or the checkpoint's directory on --resume)")
-    p.add_argument("--resume", default=None, metavar="CKPT", help="continue from this checkpoint (weights, optimizer, normalizer, iteration)")
-    p.add_argument("--init-from", default=None, metavar="CKPT", help="warm start: load actor and critic (incl. normalizers) from a checkpoint of another task with the same sizes (progressive training: circle → figure8 → split_s); optimizer and iteration start fresh. An exported policy (.onnx, e.g. policies/race3.onnx) gives the actor exactly, a fresh critic (see --critic-warmup) and the action std of --reset-std (else --init-std)")
+    p.add_argument(
+        "--out",
+        default=None,
+        help="run directory (default runs/<task>-<time>, or the checkpoint's directory on --resume)",
+    )
+    p.add_argument(
+        "--resume",
+        default=None,
+        metavar="CKPT",
+        help="continue from this checkpoint (weights, optimizer, normalizer, iteration)",
+    )
+    p.add_argument(
+        "--init-from",
+        default=None,
+        metavar="CKPT",
+        help="warm start: load actor and critic (incl. normalizers) from a checkpoint of another task with the "
+        "same sizes (progressive training: circle → figure8 → split_s); optimizer and iteration start fresh. "
+        "An exported policy (.onnx, e.g. policies/race3.onnx) gives the actor exactly, a fresh critic "
+        "(see --critic-warmup) and the action std of --reset-std (else --init-std)",
+    )
     p.add_argument(
         "--critic-warmup",
         type=int,
@@ -62,8 +95,12 @@ def build_parser() -> argparse.ArgumentParser:
         "frozen, fixed rate --critic-warmup-lr), so that a fresh critic's first advantages do not move a "
         "trained actor; default 100 for an .onnx warm start, else 0",
     )
-    p.add_argument("--critic-warmup-lr", type=float, default=None,
-                   help="learning rate of the critic warm-up (default --critic-lr, else 1e-3)")
+    p.add_argument(
+        "--critic-warmup-lr",
+        type=float,
+        default=None,
+        help="learning rate of the critic warm-up (default --critic-lr, else 1e-3)",
+    )
     p.add_argument(
         "--critic-lr",
         type=float,
@@ -87,17 +124,32 @@ def build_parser() -> argparse.ArgumentParser:
         "appended, e.g. observe_gates); the new inputs start with zero weights and normalizer statistics "
         "measured over 100 steps of the loaded policy",
     )
-    p.add_argument("--nproc", type=int, default=1, metavar="N",
-                   help="train in N processes on this machine (torchrun --standalone, gloo backend): each runs --envs "
-                   "envs seeded --seed + rank, the gradients are averaged over them, rank 0 writes the run "
-                   "(python/README.md: several machines)")
-    p.add_argument("--rank-seeds", choices=["offset", "same"], default="offset",
-                   help="with several processes: process r seeds its env, torch and NumPy with --seed + r (offset, "
-                   "default), or every process with --seed (same: identical rollouts, so N processes reproduce the "
-                   "1-process run; a check, not a way to train)")
-    p.add_argument("--threads", type=int, default=0, help="Rust env threads (0 = all cores, shared out among --nproc processes)")
-    p.add_argument("--torch-threads", type=int, default=None, help="torch intra-op threads (default: --threads, or all cores)")
-    p.add_argument("--export", default=None, metavar="ONNX", help="where to export the final policy (default OUT/policy.onnx)")
+    p.add_argument(
+        "--nproc",
+        type=int,
+        default=1,
+        metavar="N",
+        help="train in N processes on this machine (torchrun --standalone, gloo backend): each runs --envs "
+        "envs seeded --seed + rank, the gradients are averaged over them, rank 0 writes the run "
+        "(python/README.md: several machines)",
+    )
+    p.add_argument(
+        "--rank-seeds",
+        choices=["offset", "same"],
+        default="offset",
+        help="with several processes: process r seeds its env, torch and NumPy with --seed + r (offset, "
+        "default), or every process with --seed (same: identical rollouts, so N processes reproduce the "
+        "1-process run; a check, not a way to train)",
+    )
+    p.add_argument(
+        "--threads", type=int, default=0, help="Rust env threads (0 = all cores, shared out among --nproc processes)"
+    )
+    p.add_argument(
+        "--torch-threads", type=int, default=None, help="torch intra-op threads (default: --threads, or all cores)"
+    )
+    p.add_argument(
+        "--export", default=None, metavar="ONNX", help="where to export the final policy (default OUT/policy.onnx)"
+    )
     p.add_argument("--no-export", action="store_true", help="do not export an ONNX policy at the end")
     p.add_argument("--steps-per-env", type=int, default=64, help="rollout length per iteration")
     p.add_argument("--mini-batches", type=int, default=4)
@@ -109,9 +161,13 @@ def build_parser() -> argparse.ArgumentParser:
         "epochs, while collection is cheap: fewer epochs over more envs learn from more samples per second",
     )
     p.add_argument("--gamma", type=float, default=0.99, help="discount factor per control step (the seed's 0.99)")
-    p.add_argument("--lr", type=float, default=None,
-                   help="learning rate: the adaptive schedule's start, or the --schedule fixed rate; default 1e-3, "
-                        "or with --grow-obs the loaded optimizer's; on --resume it replaces the loaded rate")
+    p.add_argument(
+        "--lr",
+        type=float,
+        default=None,
+        help="learning rate: the adaptive schedule's start, or the --schedule fixed rate; default 1e-3, "
+        "or with --grow-obs the loaded optimizer's; on --resume it replaces the loaded rate",
+    )
     p.add_argument(
         "--schedule",
         choices=["adaptive", "fixed"],
@@ -157,13 +213,27 @@ def build_parser() -> argparse.ArgumentParser:
         "`slung plan` full-model result whose nodes (whole states) do (race tasks; see --demo-fraction, "
         "--demo-laps for point-mass files)",
     )
-    p.add_argument("--demo-fraction", type=float, default=0.25,
-                   help="fraction of training resets that start on a demo sample (with --demo)")
-    p.add_argument("--demo-laps", nargs="+", choices=["first", "flying"], default=["first", "flying"],
-                   help="which of the demo file's laps to draw starts from")
-    p.add_argument("--demo-gates", nargs="+", type=int, default=None, metavar="GATE",
-                   help="keep only the demo samples flying toward these gates (1-based, as in the reports; "
-                   "default all)")
+    p.add_argument(
+        "--demo-fraction",
+        type=float,
+        default=0.25,
+        help="fraction of training resets that start on a demo sample (with --demo)",
+    )
+    p.add_argument(
+        "--demo-laps",
+        nargs="+",
+        choices=["first", "flying"],
+        default=["first", "flying"],
+        help="which of the demo file's laps to draw starts from",
+    )
+    p.add_argument(
+        "--demo-gates",
+        nargs="+",
+        type=int,
+        default=None,
+        metavar="GATE",
+        help="keep only the demo samples flying toward these gates (1-based, as in the reports; default all)",
+    )
     p.add_argument("--hidden", type=int, nargs="+", default=[128, 128], help="MLP hidden sizes (actor and critic)")
     p.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
     p.add_argument("--no-random-ep-len", action="store_true", help="do not randomize initial episode lengths")
@@ -189,7 +259,10 @@ def validate(args: argparse.Namespace) -> None:
     and `--critic-warmup-lr` (`--critic-lr`, else 1e-3). Checks that need the env or a loaded
     checkpoint (sizes, `--demo`) are made where those are loaded."""
     if args.recipe is not None:
-        raise SystemExit("--recipe must be the first argument (python -m slung_train.train --recipe NAME [--out DIR] [--export FILE])")
+        raise SystemExit(
+            "--recipe must be the first argument "
+            "(python -m slung_train.train --recipe NAME [--out DIR] [--export FILE])"
+        )
     args.lr_given = args.lr is not None
     if args.lr is None:
         args.lr = 1e-3

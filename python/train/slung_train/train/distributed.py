@@ -125,7 +125,9 @@ def check_nproc(nproc: int) -> None:
     if under_torchrun():
         local = _env_int("LOCAL_WORLD_SIZE", 1)
         if nproc not in (1, local):
-            raise SystemExit(f"--nproc {nproc} under torchrun --nproc-per-node {local}: leave --nproc out under torchrun")
+            raise SystemExit(
+                f"--nproc {nproc} under torchrun --nproc-per-node {local}: leave --nproc out under torchrun"
+            )
 
 
 def without_nproc(argv: list[str]) -> list[str]:
@@ -146,8 +148,16 @@ def launch(argv: list[str], nproc: int) -> int:
     """Runs `python -m slung_train.train ARGV` (less `--nproc`) in `nproc` processes on this
     machine under torchrun (`--standalone`: rendezvous on a free local port) and returns its
     exit code. The processes inherit this one's environment (PYTHONPATH, threads)."""
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc-per-node={nproc}",
-           "-m", "slung_train.train", *without_nproc(argv)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--standalone",
+        f"--nproc-per-node={nproc}",
+        "-m",
+        "slung_train.train",
+        *without_nproc(argv),
+    ]
     env = dict(os.environ)
     # torchrun sets OMP_NUM_THREADS=1 (and warns) unless given; the trainer sets torch's threads.
     env.setdefault("OMP_NUM_THREADS", "1")
@@ -158,4 +168,3 @@ def launch(argv: list[str], nproc: int) -> int:
 def default_backend() -> str:
     """The process group's backend ("gloo" on CPU), for the run's summary."""
     return str(dist.get_backend()) if dist.is_initialized() else "none"
-

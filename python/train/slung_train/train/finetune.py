@@ -90,6 +90,7 @@ class WarmStart:
             init_dict = self.init_dict
             atomic_write_bytes(self.init_path, lambda tmp: torch.save(init_dict, tmp))
         if self.grow_obs and self.init_infos is not None and self.init_infos["act_dim"] == env.num_actions:
+            assert self.init_dict is not None  # loaded with init_infos
             try:
                 grown = grow_observation(self.init_dict, env.num_obs)
             except ValueError as e:
@@ -111,14 +112,19 @@ class WarmStart:
         `--reset-std`."""
         if args.init_from:
             # A grown checkpoint keeps its (grown) optimizer state: see `_grow_optimizer_state`.
-            runner.load(str(self.init_path), load_cfg={"actor": True, "critic": True, "optimizer": self.grown_optimizer},
-                        map_location="cpu")
+            runner.load(
+                str(self.init_path),
+                load_cfg={"actor": True, "critic": True, "optimizer": self.grown_optimizer},
+                map_location="cpu",
+            )
             if self.grown_optimizer and args.lr_given:
                 runner.alg.set_learning_rate(args.lr)
             if args.grow_obs:
+                assert self.init_dict is not None  # --grow-obs needs --init-from
                 fit_new_normalizer_entries(runner, env, int(self.init_dict["infos"][INFOS_KEY]["obs_dim"]), steps=100)
                 env.raw.steps_taken = 0  # a warm start begins its own curriculum
         if args.resume:
+            assert self.resume_dict is not None and self.resume_infos is not None  # loaded from --resume
             runner.load(args.resume, map_location="cpu")
             # rsl-rl stores the last finished iteration; continue after it.
             runner.current_learning_iteration = int(self.resume_dict["iter"]) + 1
@@ -140,13 +146,16 @@ def load_sources(args: argparse.Namespace) -> WarmStart:
     """Reads `--init-from` (an `.onnx` policy becomes a checkpoint, `checkpoint_from_onnx`, with
     the action std of `--reset-std`, else `--init-std`) and `--resume`; exits naming a file that
     cannot be read or is not a slung_train checkpoint."""
-    start = WarmStart(init_onnx=is_onnx(args.init_from),
-                      init_from=args.init_from, grow_obs=args.grow_obs, init_path=args.init_from)
+    start = WarmStart(
+        init_onnx=is_onnx(args.init_from), init_from=args.init_from, grow_obs=args.grow_obs, init_path=args.init_from
+    )
     if start.init_onnx:
         from slung_train.onnx_import import checkpoint_from_onnx
 
         try:
-            start.init_dict = checkpoint_from_onnx(args.init_from, std=args.reset_std or [args.init_std], seed=args.seed)
+            start.init_dict = checkpoint_from_onnx(
+                args.init_from, std=args.reset_std or [args.init_std], seed=args.seed
+            )
         except (ValueError, OSError) as e:
             raise SystemExit(f"--init-from {args.init_from}: {e}") from None
         start.init_infos = start.init_dict["infos"][INFOS_KEY]
@@ -343,7 +352,8 @@ def _grow_optimizer_state(checkpoint: dict, old: int, extra: int) -> None:
     if not opt:
         return
     first = [
-        s for s in opt.get("state", {}).values()
+        s
+        for s in opt.get("state", {}).values()
         if isinstance(s.get("exp_avg"), torch.Tensor) and s["exp_avg"].dim() == 2 and s["exp_avg"].shape[1] == old
     ]
     hidden = {int(checkpoint[k]["mlp.0.weight"].shape[0]) for k in ("actor_state_dict", "critic_state_dict")}

@@ -95,6 +95,11 @@ class SlungPPO(PPO):
     """rsl-rl's `PPO`, whose optimizer can be regrouped (per-group rates) and whose rate can be
     set, keeping Adam's state: what the fine-tune options need (`slung_train.train.finetune`)."""
 
+    # Set by rsl-rl's PPO.__init__ (rsl-rl-lib 5.5.1), declared here for the type checker.
+    optimizer: torch.optim.Optimizer
+    schedule: str
+    learning_rate: float
+
     def set_param_groups(self, groups: list[tuple[list[torch.nn.Parameter], float]]) -> None:
         """Replaces the optimizer by one of the same class and settings whose parameter groups are
         `groups` (parameters, rate [1/step]), keeping every parameter's state (Adam's moments and
@@ -312,7 +317,9 @@ def _train(args: argparse.Namespace, command: str, progress: IterationProgress, 
     torch.manual_seed(seed)
     np.random.seed(seed)
 
-    env = SlungVecEnv(task, num_envs=args.envs, seed=seed, threads=threads, log_interval=args.steps_per_env, overrides=args.overrides)
+    env = SlungVecEnv(
+        task, num_envs=args.envs, seed=seed, threads=threads, log_interval=args.steps_per_env, overrides=args.overrides
+    )
     if args.demo:
         set_demo_starts(env, args, task)
     start.fit_env(env, task, out)
@@ -335,10 +342,11 @@ def _train(args: argparse.Namespace, command: str, progress: IterationProgress, 
         "init_from": args.init_from,
         "processes": procs.world_size,
     }
+    runner_class: type[SlungRunner] = SlungRunner
     if procs.distributed:
-        from slung_train.train.distributed_runner import SlungDistributedRunner as runner_class
-    else:
-        runner_class = SlungRunner
+        from slung_train.train.distributed_runner import SlungDistributedRunner
+
+        runner_class = SlungDistributedRunner
     runner = runner_class(env, train_cfg, log_dir=str(out), slung_infos=infos, progress=progress)
     start.load_into(runner, env, args)
     start_it = runner.current_learning_iteration
