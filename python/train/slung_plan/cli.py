@@ -27,11 +27,12 @@ import json
 import os
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
 import slung
-from slung_plan import ocp, pointmass, report, warm_start
+from slung_plan import clearance, ocp, pointmass, report, warm_start
 from slung_plan.model import params_of
 
 #: The warm start's bound on how fast the point mass's thrust turns [rad/s]: 8 rad/s about
@@ -109,6 +110,14 @@ def _parser() -> argparse.ArgumentParser:
         help="where --cables and --max-tension hold: at the nodes, or at every RK4 step's start "
         "within each interval too (between nodes a node-bounded lap can still push)",
     )
+    p.add_argument(
+        "--clearance",
+        type=float,
+        default=None,
+        metavar="R",
+        help="quads (spheres of radius R [m]) and links (segments) through the openings, clear of every "
+        "gate frame (solves the lap without it first, to fix where each quad crosses each gate)",
+    )
     p.add_argument("--smoothing", type=float, default=0.0, help="weight of squared motor-thrust changes")
     p.add_argument("--max-iter", type=int, default=1000)
     p.add_argument("--time-scale", type=float, default=1.0, help="stretch the point-mass lap's times")
@@ -136,6 +145,7 @@ def _check(args: argparse.Namespace) -> None:
             "--cables": args.cables,
             "--max-tension": args.max_tension is not None,
             "--tension-at": args.tension_at != "nodes",
+            "--clearance": args.clearance is not None,
             "--smoothing": args.smoothing != 0.0,
             "--pointmass": args.pointmass is not None,
             "--time-scale": args.time_scale != 1.0,
@@ -187,10 +197,33 @@ def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> So
     else:
         lap = _pointmass_lap(dyn, args.task, args.pointmass, opt)
         guess = warm_start.from_pointmass(p, start, lap, args.intervals, args.time_scale, args.lap)
-    prob = ocp.build(p, ocp.track_of(dyn), start, opt)
+    track = ocp.track_of(dyn)
+    reference = None
+    if args.clearance is not None:
+        # The lap without clearance fixes where each quad crosses each gate's plane and warm-starts
+        # the lap with it (slung_plan.clearance).
+        reference = ocp.solve(ocp.build(p, track, start, opt), guess, opt)
+        if not reference.success:
+            raise SystemExit(f"the reference lap (without --clearance) did not converge ({reference.status})")
+        crossings = clearance.find_crossings(p, ocp.gates_of(track), reference.states, opt.intervals, opt.lap)
+        opt = replace(opt, clearance=args.clearance, crossings=tuple(crossings))
+        guess = warm_start.Guess(reference.durations, reference.states, reference.motors)
+    prob = ocp.build(p, track, start, opt)
     sol = ocp.solve(prob, guess, opt)
     out = report.summary(dyn, p, sol, opt)
-    return out, sol, lambda: report.nodes(dyn, p, sol, opt)
+    if reference is not None:
+        times = warm_start.node_times(sol.durations, opt.intervals)
+        measured = clearance.check(dyn, p, ocp.gates_of(track), sol.states, sol.motors, times, list(opt.crossings))
+        out["clearance"] = {
+            "radius_m": args.clearance,
+            "crossings": len(opt.crossings),
+            "skipped": p.n * len(ocp.gates_of(track)) - len(opt.crossings),
+            "reference_lap_time_s": reference.lap_time_s,
+            "reference_wall_time_s": reference.wall_time_s,
+            **measured,
+        }
+    final = opt
+    return out, sol, lambda: report.nodes(dyn, p, sol, final)
 
 
 def _pointmass(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> Solved:

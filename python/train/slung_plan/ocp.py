@@ -89,6 +89,8 @@ class Options:
     cables: bool = False  # link tensions ≥ 0
     max_tension: float | None = None  # link tensions ≤ this [N]
     tension_at: str = "nodes"  # where the tension bounds hold: "nodes" or every RK4 "steps"' start
+    clearance: float | None = None  # quads' radius [m] kept inside the openings (`slung_plan.clearance`)
+    crossings: tuple = ()  # the crossing intervals it holds the quads and links to
     smoothing: float = 0.0  # weight of squared motor-thrust changes / f_max²
     min_phase: float = 0.05  # shortest phase [s]
     max_iter: int = 1000
@@ -272,6 +274,11 @@ def build(p: SystemParams, track: dict, start: np.ndarray, opt: Options) -> Prob
             g.append(ca.vertcat(*rows))
             lbg.append(lo)
             ubg.append(hi)
+    if opt.clearance is not None:
+        from slung_plan import clearance
+
+        for acc, new in zip((g, lbg, ubg), clearance.rows(p, gates, X, list(opt.crossings), opt.clearance)):
+            acc += new
     if opt.cables or opt.max_tension is not None:
         if opt.tension_at == "nodes":
             tension, _ = tension_function(p).map(m)(X[:, :-1], U)
