@@ -174,6 +174,31 @@ def test_plan_counts_iterations_on_across_resumed_stages(tmp_path: Path) -> None
     assert rc.candidates(r, p) == [("b", 5), ("b", 6), ("c", 1)]
 
 
+#: sha256 of every checkpoint's tensors (actor, critic, Adam's moments, in `_fingerprint`'s
+#: order) of the SHORT recipe, as recorded in session 34 (torch 2.15.0, rsl-rl-lib 5.5.1): a
+#: change of the training code that changes what a recipe trains fails here, so nothing a user
+#: trained is silently lost. Update only with a change that means to train differently.
+SHORT_WEIGHTS_SHA256 = "1ea60a9e4c5282f100da797835545039fac89febc92fd252d7dcecc3d800efc5"
+
+
+def _weights_sha256(fp: dict[str, object]) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for name in sorted(k for k in fp if k != "policy"):
+        h.update(name.encode())
+        tensors: Any = fp[name]
+        for key, t in tensors:
+            h.update(key.encode())
+            h.update(t.contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
+def test_short_recipe_trains_the_recorded_weights(reference: tuple[Path, dict[str, object]]) -> None:
+    _, ref = reference
+    assert _weights_sha256(ref) == SHORT_WEIGHTS_SHA256
+
+
 def test_same_command_twice_gives_the_same_policy(reference: tuple[Path, dict[str, object]], tmp_path: Path) -> None:
     recipe, ref = reference
     out = tmp_path / "run"
