@@ -242,15 +242,17 @@ def test_the_default_warm_start_is_the_point_mass_on_this_solver(tmp_path: Path)
 
 
 def test_clearance_keeps_the_quads_and_links_inside_the_openings(tmp_path: Path) -> None:
-    """`--clearance 0.15`: every quad's crossing of a gate's plane (but the one after the first
-    lap's finish, outside the plan) is constrained; measured on the Rust model between the nodes,
-    each quad crosses at least about 0.15 m inside the opening (the constraint interpolates the
-    crossing linearly between nodes: a few mm) and each link pierces the plane inside it; the lap
-    is no faster than the one without clearance that fixed the crossings."""
+    """`--clearance 0.15`: the quad's crossings of the gates' planes near the gates are
+    constrained (one a gate but the last, which it crosses after the first lap's finish);
+    measured on the Rust model between the nodes, the quad crosses at least about 0.15 m inside
+    the opening (the constraint takes the path between nodes as straight: 2.5 cm off at this
+    coarse grid of 4 intervals a phase, 1 m chords) and
+    the link pierces the plane inside it; the lap is no faster than the one without clearance
+    that fixed the crossings."""
     done, result = plan(tmp_path, "--clearance", "0.15")
     assert done.returncode == 0, done.stderr[-2000:]
     c = result["clearance"]
-    assert c["radius_m"] == 0.15 and c["crossings"] + c["skipped"] == 6 and c["skipped"] <= 1, c
-    assert c["quad_margin_min_m"] > 0.15 - 0.02, c
+    assert c["radius_m"] == 0.15 and c["quad_crossings"] >= 5, c
+    assert c["quad_margin_min_m"] > 0.15 - 0.03, c
     assert c["link_margin_min_m"] > -0.01, c
     assert result["lap_time_s"] >= c["reference_lap_time_s"] - 1e-6

@@ -2,29 +2,27 @@
 openings, not into their frames.
 
 The planner constrains the payload at the phases' end nodes only (`ocp`); a quad or a link
-crosses a gate's plane somewhere else, between two nodes. Which interval that is depends on the
-lap, so the constraints are built around a reference lap (the solve without clearance, whose
-solution also warm-starts the one with it): for every gate and quad the interval [j, j + 1] in
-which the quad's signed distance d to the gate's plane goes from < 0 to ≥ 0, searched within
-`WINDOW` intervals of the payload's passage node. The solve with clearance then keeps each
-crossing in its interval and
+crosses a gate's plane somewhere else, between two nodes, and which interval that is depends on
+the lap. So the constraints are built around a reference lap (the solve without clearance, whose
+solution also warm-starts the one with it). For every gate and quad, at the nodes within
+`WINDOW` intervals of the payload's passage node, the reference's side of the gate's plane of the
+quad and of the link's payload end (signed distance d along the passing direction) is held, and
 
-- the quad's crossing point, linearly interpolated between the interval's nodes
-  (c = x_j + (x_{j+1} − x_j) (−d_j) / (d_{j+1} − d_j)), at least R inside the opening on every
-  side: |c_y| ≤ h_y − R, |c_z| ≤ h_z − R in the gate frame; written without the division,
-  |y_j d_{j+1} − y_{j+1} d_j| ≤ (h_y − R)(d_{j+1} − d_j), with d_j ≤ 0 ≤ d_{j+1} and
-  d_{j+1} − d_j ≥ `MIN_ADVANCE`;
-- at every node at which the link straddles the plane (between the payload's passage node and
-  the quad's crossing: the payload on one side, the quad on the other, each kept on its side),
-  the point where the link pierces the plane inside the opening: the same bilinear form with
-  the payload's attachment point P and the quad Q, |y_P d_Q − y_Q d_P| ≤ h_y |d_Q − d_P|.
+- where the quad changes sides between two nodes near the gate (its straight-line crossing point
+  within the frame's outer border, 1 m grown: where a frame is), that crossing point
+  c = x_j + (x_{j+1} − x_j) (−d_j) / (d_{j+1} − d_j) lies at least R inside the opening on every
+  side, |c_y| ≤ h_y − R and |c_z| ≤ h_z − R in the gate frame; written without the division,
+  |y_j d_{j+1} − y_{j+1} d_j| ≤ (h_y − R) |d_{j+1} − d_j|;
+- at every such node where the link straddles the plane (its two ends on opposite sides) near
+  the gate, the point where it pierces the plane lies inside the opening (the same bilinear form
+  with the link's ends).
 
-What it leaves out: the path between the nodes is taken as straight for the crossing point (the
-report's dense samples measure the real one: `report.clearance_check`), the frames are planar
-(as the simulator's gate test is), and a quad may not pass around the outside of a gate (the
-seed's formations are always far smaller than a gate's outer border allows for that). A quad
-that trails the payload through the first lap's last gate crosses it after the lap's last node,
-outside the plan: that crossing is not constrained (`skipped` in the result counts them).
+A quad that never crosses a gate's plane near it (race1's quad stays behind gate 4's plane while
+its payload swings through and turns back for the Split-S) has only its link held. What it
+leaves out: the path between nodes is taken as straight for the crossing points (`check`
+measures the real ones on the Rust model), the frames are planar (as the simulator's gate test
+is), and crossings of a gate's plane far from the gate (outside its outer border grown by 1 m)
+are free, as they are for the payload.
 """
 
 from __future__ import annotations
@@ -37,21 +35,26 @@ import numpy as np
 
 from slung_plan.model import SystemParams, quad_positions, rotation
 
-#: Intervals searched on each side of a gate's passage node for a quad's crossing.
+#: Nodes looked at on each side of a gate's passage node.
 WINDOW = 6
-#: The least advance of a crossing quad across the plane over its interval [m].
-MIN_ADVANCE = 1e-3
+#: How far beyond a frame's outer border a crossing still counts as near the gate [m].
+NEAR_M = 1.0
 
 
 @dataclass(frozen=True)
 class Crossing:
-    """Quad `quad` crosses gate `gate`'s plane between nodes `interval` and `interval + 1`;
-    the payload passes the gate at node `passage`."""
+    """Near gate `gate`, quad `quad` and its link's payload end lie at nodes `nodes` on the sides
+    `quad_sides` and `end_sides` (+1 past the plane, −1 before it) of the reference lap;
+    `quad_crossings` lists the intervals (j: nodes j, j + 1) in which the quad changes sides near
+    the gate, `straddles` the nodes at which the link pierces the plane near it."""
 
     gate: int
     quad: int
-    interval: int
-    passage: int
+    nodes: tuple
+    quad_sides: tuple
+    end_sides: tuple
+    quad_crossings: tuple
+    straddles: tuple
 
 
 def passage_nodes(n_gates: int, intervals: int, lap: str) -> list[int]:
@@ -65,36 +68,41 @@ def _signed(gate: Any, x: np.ndarray) -> float:
     return float(gate.axes[:, 0] @ (x - gate.centre))
 
 
-def find_crossings(p: SystemParams, gates: list, states: np.ndarray, intervals: int, lap: str) -> list[Crossing]:
-    """The crossings of a reference lap's nodes `states` (M + 1, nx); ValueError naming a quad
-    that does not cross a gate's plane forward within `WINDOW` intervals of its passage."""
-    x = ca.SX.sym("x", p.state_dim)
-    positions = ca.Function("quads", [x], [ca.horzcat(*quad_positions(p, x))])
-    quads = [np.array(positions(s)).T for s in states]  # (M + 1) × (n, 3)
+def _near(gate: Any, frame: float, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the segment a → b (ends on opposite sides) pierces the plane within the frame's
+    outer border grown by `NEAR_M`."""
+    da, db = _signed(gate, a), _signed(gate, b)
+    c = a + (b - a) * (-da / (db - da))
+    local = gate.axes.T @ (c - gate.centre)
+    return bool(np.all(np.abs(local[1:]) <= gate.half + frame + NEAR_M))
+
+
+def find_crossings(
+    p: SystemParams, gates: list, frames: list, states: np.ndarray, intervals: int, lap: str
+) -> list[Crossing]:
+    """The side pattern of a reference lap's nodes `states` (M + 1, nx) near every gate, for
+    every quad (see the module's docstring)."""
     m = len(states) - 1
+    points = [_np_points(p, s) for s in states]  # per node: quads (n, 3), link ends (n, 3)
     out = []
     for k, (gate, node) in enumerate(zip(gates, passage_nodes(len(gates), intervals, lap))):
+        nodes = list(range(max(0, node - WINDOW), min(m, node + WINDOW) + 1))
+        if lap == "flying" and k == 0:  # gate 1 also at the lap's start
+            nodes = sorted(set(nodes) | set(range(0, min(m, WINDOW) + 1)))
         for i in range(p.n):
-            lo, hi = max(0, node - WINDOW), min(m, node + WINDOW)
-            found = None
-            # Nearest to the passage first, so a quad that crosses, backs off and crosses again
-            # is held to the crossing nearest the payload's.
-            for j in sorted(range(lo, hi), key=lambda j: min(abs(j - node), abs(j + 1 - node))):
-                if _signed(gate, quads[j][i]) < 0.0 <= _signed(gate, quads[j + 1][i]):
-                    found = j
-                    break
-            if found is None and lap == "flying" and k == 0:
-                for j in range(0, min(m, WINDOW)):  # gate 1 again at the lap's start
-                    if _signed(gate, quads[j][i]) < 0.0 <= _signed(gate, quads[j + 1][i]):
-                        found = j
-                        break
-            if found is None and lap == "first" and k == len(gates) - 1 and _signed(gate, quads[m][i]) < 0.0:
-                continue  # trails the payload through the finish: it crosses after the planned lap
-            if found is None:
-                raise ValueError(
-                    f"quad {i} does not cross gate {k + 1}'s plane within {WINDOW} intervals of the payload"
-                )
-            out.append(Crossing(k, i, found, node if not (lap == "flying" and k == 0 and found < WINDOW) else 0))
+            quad = [points[j][0][i] for j in nodes]
+            end = [points[j][1][i] for j in nodes]
+            qs = tuple(1 if _signed(gate, x) >= 0.0 else -1 for x in quad)
+            es = tuple(1 if _signed(gate, x) >= 0.0 else -1 for x in end)
+            crossings = tuple(
+                nodes[a]
+                for a in range(len(nodes) - 1)
+                if nodes[a + 1] == nodes[a] + 1 and qs[a] != qs[a + 1] and _near(gate, frames[k], quad[a], quad[a + 1])
+            )
+            straddles = tuple(
+                nodes[a] for a in range(len(nodes)) if qs[a] != es[a] and _near(gate, frames[k], end[a], quad[a])
+            )
+            out.append(Crossing(k, i, tuple(nodes), qs, es, crossings, straddles))
     return out
 
 
@@ -127,29 +135,28 @@ def rows(p: SystemParams, gates: list, X: Any, crossings: list[Crossing], radius
         lbg.append(np.array(lo, dtype=float))
         ubg.append(np.array(hi, dtype=float))
 
+    def side_row(d: Any, side: int) -> None:
+        add([d], [0.0] if side > 0 else [-np.inf], [np.inf] if side > 0 else [0.0])
+
     for c in crossings:
         gate = gates[c.gate]
         half = gate.half - radius
         if np.any(half <= 0.0):
             raise ValueError(f"clearance {radius} m closes gate {c.gate + 1}'s opening")
-        qa = _local(gate, quad_positions(p, X[:, c.interval])[c.quad])
-        qb = _local(gate, quad_positions(p, X[:, c.interval + 1])[c.quad])
-        add([qa[0], qb[0], qb[0] - qa[0]], [-np.inf, 0.0, MIN_ADVANCE], [0.0, np.inf, np.inf])
-        add(*_pierce_rows(qa, qb, half))
-        # The link straddles the plane between the payload's passage node and the quad's
-        # crossing: the payload on one side, the quad on the other.
-        if c.interval < c.passage:  # the quad leads
-            nodes, quad_past = range(c.interval + 1, c.passage), True
-        else:  # the quad trails
-            nodes, quad_past = range(c.passage + 1, c.interval + 1), False
-        for m in nodes:
-            x = X[:, m]
-            attach = x[0:3] + ca.mtimes(rotation(x[6:10]), ca.DM(p.quads[c.quad].attachment))
-            pay = _local(gate, attach)
-            quad = _local(gate, quad_positions(p, x)[c.quad])
-            before, past = (pay, quad) if quad_past else (quad, pay)
-            add([before[0], past[0]], [-np.inf, 0.0], [0.0, np.inf])
-            add(*_pierce_rows(before, past, gate.half))
+        quad, end = {}, {}
+        for node, qs, es in zip(c.nodes, c.quad_sides, c.end_sides):
+            x = X[:, node]
+            quad[node] = _local(gate, quad_positions(p, x)[c.quad])
+            end[node] = _local(gate, x[0:3] + ca.mtimes(rotation(x[6:10]), ca.DM(p.quads[c.quad].attachment)))
+            side_row(quad[node][0], qs)
+            side_row(end[node][0], es)
+        sides = dict(zip(c.nodes, c.quad_sides))
+        for j in c.quad_crossings:
+            a, b = (quad[j], quad[j + 1]) if sides[j] < 0 else (quad[j + 1], quad[j])
+            add(*_pierce_rows(a, b, half))
+        for node in c.straddles:
+            a, b = (quad[node], end[node]) if sides[node] < 0 else (end[node], quad[node])
+            add(*_pierce_rows(a, b, gate.half))
     return g, lbg, ubg
 
 
@@ -171,47 +178,57 @@ def check(
     dynamics: Any,
     p: SystemParams,
     gates: list,
+    frames: list,
     states: np.ndarray,
     motors: np.ndarray,
     times: np.ndarray,
     crossings: list[Crossing],
     refine: int = 32,
 ) -> dict[str, float]:
-    """The clearances the planned lap really has: every crossing's interval (and the link's
-    straddle) integrated by the Rust model in `refine` RK4 steps, the quad's crossing point and the
-    link's piercing points found between those steps; the least margin to the opening's edge of
-    each kind [m] (the quads' should be ≥ the radius, the links' ≥ 0 for a clean lap)."""
+    """The clearances the planned lap really has near the gates: every interval of every
+    crossing's window integrated by the Rust model in `refine` RK4 steps, each quad's and link's
+    piercing points of the gate's plane found between those steps (where within the frame's
+    outer border grown by `NEAR_M`); the least margin to the opening's edge of each kind [m]
+    (the quads' should be about the radius or more, the links' ≥ 0)."""
     from slung_plan.report import rust_rk4
 
     quad_min, link_min = np.inf, np.inf
 
-    def margin(gate: Any, point: np.ndarray) -> float:
+    def margin(gate: Any, frame: float, a: np.ndarray, b: np.ndarray) -> float | None:
+        da, db = _signed(gate, a), _signed(gate, b)
+        if (da < 0.0) == (db < 0.0):
+            return None
+        point = a + (b - a) * (-da / (db - da))
         local = gate.axes.T @ (point - gate.centre)
+        if np.any(np.abs(local[1:]) > gate.half + frame + NEAR_M):
+            return None
         return float(np.min(gate.half - np.abs(local[1:])))
 
+    cache: dict[int, list[np.ndarray]] = {}
+
     def dense(j: int) -> list[np.ndarray]:
-        wrench = dynamics.wrench_from_motors(motors[j])
-        h = (times[j + 1] - times[j]) / refine
-        xs, x = [states[j]], states[j]
-        for _ in range(refine):
-            x = rust_rk4(dynamics, p, x, wrench, h, 1)
-            xs.append(x)
-        return xs
+        if j not in cache:
+            wrench = dynamics.wrench_from_motors(motors[j])
+            h = (times[j + 1] - times[j]) / refine
+            xs, x = [states[j]], states[j]
+            for _ in range(refine):
+                x = rust_rk4(dynamics, p, x, wrench, h, 1)
+                xs.append(x)
+            cache[j] = xs
+        return cache[j]
 
     for c in crossings:
         gate = gates[c.gate]
-        lo, hi = sorted((c.interval, c.passage))
-        for j in range(lo, min(hi + 1, len(motors))):
+        for j in c.nodes[:-1]:
+            if j >= len(motors):
+                continue
             xs = dense(j)
             for a, b in zip(xs, xs[1:]):
-                (qa, pa), (qb, pb) = _np_points(p, a), _np_points(p, b)
-                da, db = _signed(gate, qa[c.quad]), _signed(gate, qb[c.quad])
-                if da < 0.0 <= db:
-                    t = -da / (db - da)
-                    quad_min = min(quad_min, margin(gate, qa[c.quad] + t * (qb[c.quad] - qa[c.quad])))
-                for qq, pp in ((qa, pa), (qb, pb)):
-                    dq, dp = _signed(gate, qq[c.quad]), _signed(gate, pp[c.quad])
-                    if dq * dp < 0.0:
-                        t = -dp / (dq - dp)
-                        link_min = min(link_min, margin(gate, pp[c.quad] + t * (qq[c.quad] - pp[c.quad])))
+                (qa, ea), (qb, _) = _np_points(p, a), _np_points(p, b)
+                mq = margin(gate, frames[c.gate], qa[c.quad], qb[c.quad])
+                if mq is not None:
+                    quad_min = min(quad_min, mq)
+                ml = margin(gate, frames[c.gate], ea[c.quad], qa[c.quad])
+                if ml is not None:
+                    link_min = min(link_min, ml)
     return {"quad_margin_min_m": float(quad_min), "link_margin_min_m": float(link_min)}

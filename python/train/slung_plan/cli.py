@@ -205,7 +205,8 @@ def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> So
         reference = ocp.solve(ocp.build(p, track, start, opt), guess, opt)
         if not reference.success:
             raise SystemExit(f"the reference lap (without --clearance) did not converge ({reference.status})")
-        crossings = clearance.find_crossings(p, ocp.gates_of(track), reference.states, opt.intervals, opt.lap)
+        frames = [float(g["frame"]) for g in track["gates"]]
+        crossings = clearance.find_crossings(p, ocp.gates_of(track), frames, reference.states, opt.intervals, opt.lap)
         opt = replace(opt, clearance=args.clearance, crossings=tuple(crossings))
         guess = warm_start.Guess(reference.durations, reference.states, reference.motors)
     prob = ocp.build(p, track, start, opt)
@@ -213,11 +214,14 @@ def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> So
     out = report.summary(dyn, p, sol, opt)
     if reference is not None:
         times = warm_start.node_times(sol.durations, opt.intervals)
-        measured = clearance.check(dyn, p, ocp.gates_of(track), sol.states, sol.motors, times, list(opt.crossings))
+        frames = [float(g["frame"]) for g in track["gates"]]
+        measured = clearance.check(
+            dyn, p, ocp.gates_of(track), frames, sol.states, sol.motors, times, list(opt.crossings)
+        )
         out["clearance"] = {
             "radius_m": args.clearance,
-            "crossings": len(opt.crossings),
-            "skipped": p.n * len(ocp.gates_of(track)) - len(opt.crossings),
+            "quad_crossings": sum(len(c.quad_crossings) for c in opt.crossings),
+            "link_straddles": sum(len(c.straddles) for c in opt.crossings),
             "reference_lap_time_s": reference.lap_time_s,
             "reference_wall_time_s": reference.wall_time_s,
             **measured,
