@@ -255,4 +255,5 @@ def test_clearance_keeps_the_quads_and_links_inside_the_openings(tmp_path: Path)
     assert c["radius_m"] == 0.15 and c["quad_crossings"] >= 5, c
     assert c["quad_margin_min_m"] > 0.15 - 0.03, c
     assert c["link_margin_min_m"] > -0.01, c
+    assert c["holds"] == (c["quad_margin_min_m"] >= 0 and c["link_margin_min_m"] >= 0), c
     assert result["lap_time_s"] >= c["reference_lap_time_s"] - 1e-6

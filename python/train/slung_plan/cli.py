@@ -225,7 +225,17 @@ def _full(args: argparse.Namespace, dyn: slung.Dynamics, opt: ocp.Options) -> So
             "reference_lap_time_s": reference.lap_time_s,
             "reference_wall_time_s": reference.wall_time_s,
             **measured,
+            # Whether the lap as flown by the model (not only at the nodes) keeps every quad and
+            # link off the frames near the gates.
+            "holds": measured["quad_margin_min_m"] >= 0.0 and measured["link_margin_min_m"] >= 0.0,
         }
+        if not out["clearance"]["holds"]:
+            print(
+                "slung plan: --clearance: between the nodes the lap touches a frame "
+                f"(quads {measured['quad_margin_min_m']:.3f} m, links {measured['link_margin_min_m']:.3f} m "
+                "inside the openings at their least); refine --intervals",
+                file=sys.stderr,
+            )
     final = opt
     return out, sol, lambda: report.nodes(dyn, p, sol, final)
 
