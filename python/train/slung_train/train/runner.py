@@ -272,12 +272,12 @@ def set_demo_starts(env: SlungVecEnv, args: argparse.Namespace, task: str) -> No
     except ValueError as e:
         raise SystemExit(f"--demo {args.demo}: {e}") from None
     gates = "" if args.demo_gates is None else f", toward gates {' '.join(map(str, args.demo_gates))}"
-    what = (
-        f"planned states of {args.demo}"
-        if demo.kind == "states"
-        else f"samples of {args.demo} ({', '.join(args.demo_laps)})"
-    )
-    print(f"demo starts: {len(demo)} {what}{gates}, {args.demo_fraction:g} of the training resets")
+    if demo.kind == "states":
+        toward = f" ({gates.removeprefix(', ')})" if gates else ""
+        what = f"planned states of {args.demo}{toward}"
+    else:
+        what = f"samples of {args.demo} ({', '.join(args.demo_laps)}{gates})"
+    print(f"demo starts: {len(demo)} {what}, {args.demo_fraction:g} of the training resets")
 
 
 def train(args: argparse.Namespace, command: str) -> dict[str, Any]:
