@@ -318,6 +318,17 @@ class Solution:
     def lap_time_s(self) -> float:
         return float(self.durations.sum())
 
+    def solver_summary(self) -> dict:
+        """The result JSON's `solver` object: IPOPT's status and counts, violation, times."""
+        return {
+            "status": self.status,
+            "success": self.success,
+            "iterations": self.iterations,
+            "max_violation": self.max_violation,
+            "wall_time_s": self.wall_time_s,
+            "setup_time_s": self.setup_time_s,
+        }
+
 
 def violation(prob: Problem, w: np.ndarray, g: np.ndarray) -> float:
     """Largest violation of the constraint and variable bounds at (w, g)."""

@@ -260,14 +260,7 @@ def result(pm: PointMass, track: dict, sol: Solution, opt: Options) -> dict:
     return {
         "lap_time_s": sol.lap_time_s,
         "phase_times_s": sol.durations.tolist(),
-        "solver": {
-            "status": sol.status,
-            "success": sol.success,
-            "iterations": sol.iterations,
-            "max_violation": sol.max_violation,
-            "wall_time_s": sol.wall_time_s,
-            "setup_time_s": sol.setup_time_s,
-        },
+        "solver": sol.solver_summary(),
         "mass_kg": pm.mass,
         "thrust_to_weight": pm.thrust_to_weight,
         "thrust_acc_max_mps2": pm.a_max,

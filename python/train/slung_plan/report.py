@@ -100,14 +100,7 @@ def summary(dynamics: Any, p: SystemParams, sol: Solution, opt: Options) -> dict
     return {
         "lap_time_s": sol.lap_time_s,
         "phase_times_s": sol.durations.tolist(),
-        "solver": {
-            "status": sol.status,
-            "success": sol.success,
-            "iterations": sol.iterations,
-            "max_violation": sol.max_violation,
-            "wall_time_s": sol.wall_time_s,
-            "setup_time_s": sol.setup_time_s,
-        },
+        "solver": sol.solver_summary(),
         "link_tension_n": {"min": float(tension.min()), "max": float(tension.max())},
         "link_tension_steps_n": {"min": float(steps.min()), "max": float(steps.max()), "at": opt.tension_at},
         "payload_acceleration_max_mps2": float(np.linalg.norm(acc, axis=1).max()),
