@@ -177,12 +177,7 @@ fn sample(
     let (gates_passed, next_gate) = progress(lap, t);
     Sample {
         time: t,
-        payload: PayloadSample {
-            position: s.payload_position(),
-            velocity: s.payload_velocity(),
-            attitude: s.payload_attitude(),
-            body_rate: s.payload_angular_velocity(),
-        },
+        payload: PayloadSample::of(&s),
         quads,
         next_gate,
         gates_passed,

@@ -26,6 +26,18 @@ pub struct PayloadSample {
     pub body_rate: DVec3,
 }
 
+impl PayloadSample {
+    /// The payload of state `s`.
+    pub fn of(s: &StateRef<'_>) -> Self {
+        Self {
+            position: s.payload_position(),
+            velocity: s.payload_velocity(),
+            attitude: s.payload_attitude(),
+            body_rate: s.payload_angular_velocity(),
+        }
+    }
+}
+
 /// One quadrotor and its link at one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuadSample {
@@ -305,12 +317,7 @@ impl Recorder {
         let ep = env.episode(e);
         self.traces[e].samples.push(Sample {
             time: ep.time,
-            payload: PayloadSample {
-                position: s.payload_position(),
-                velocity: s.payload_velocity(),
-                attitude: s.payload_attitude(),
-                body_rate: s.payload_angular_velocity(),
-            },
+            payload: PayloadSample::of(&s),
             quads,
             next_gate: ep.race.next_gate,
             gates_passed: ep.race.gates_passed,
